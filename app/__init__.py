@@ -1,0 +1,1 @@
+"""propwatch: propeller damage detection from multirotor flight logs."""

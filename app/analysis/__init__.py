@@ -1,0 +1,1 @@
+"""FlightLog -> numbers and images. numpy/OpenCV only; no web or database imports."""

@@ -1,0 +1,212 @@
+"""DataFlash messages (binary or text) -> FlightLog: the series the analysis uses, in SI units."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from datetime import datetime, timedelta
+
+import numpy as np
+import numpy.typing as npt
+
+from app.logs.ardupilot_accel import accel_streams, raw_accel
+from app.logs.gps_time import gps_to_utc
+from app.logs.identity import identity_from_text
+from app.logs.model import FlightLog, Interval, LogFormat, ModeInterval, Series
+from app.logs.modes import ardupilot_mode_name
+from app.logs.plausibility import clean, increasing
+from app.logs.tables import MessageSet, MessageTable
+
+I64 = npt.NDArray[np.int64]
+F64 = npt.NDArray[np.float64]
+CLOCKS = ("IMU", "ATT", "CTUN", "BARO", "RCOU", "IMU2", "PM")  # frequent, timestamped messages
+EV_ARMED, EV_DISARMED = 10, 11
+
+
+class _Builder:
+    """Turns tables into Series on one time base, collecting warnings on the way."""
+
+    def __init__(self, ms: MessageSet, start_us: int, warnings: list[str]) -> None:
+        self.ms, self.start_us, self.warnings = ms, start_us, warnings
+
+    def times(self, table: MessageTable) -> I64 | None:
+        if table.name == "GPS" and table.has("Week", "T"):  # 3.x: TimeMS is GPS time of week
+            return table.columns["T"].astype(np.int64) * 1000
+        t = table.time_us()
+        return t if t is not None else self.ms.time_at_order(table.order, CLOCKS)
+
+    def series(
+        self, names: Sequence[str], columns: Sequence[str], unit: str, scale: float = 1.0,
+        where: tuple[str, int] | None = None,
+    ) -> Series | None:
+        """First of ``names`` that has all ``columns``; ``where`` keeps rows with column == value."""
+        for name in names:
+            table = self.ms.get(name)
+            if table is None or not table.has(*columns):
+                continue
+            if where is not None and where[0] in table.columns:
+                table = table.select(table.columns[where[0]].astype(np.int64) == where[1])
+            t = self.times(table)
+            if t is None or not len(table):
+                continue
+            values = np.column_stack([table.columns[c].astype(np.float64) for c in columns]) * scale
+            keep = clean(f"{name}.{','.join(columns)}", t, values, self.warnings)
+            flat = values[keep] if len(columns) > 1 else values[keep, 0]
+            return Series(f"{name}.{','.join(columns)}", (t[keep] - self.start_us) / 1e6, flat, unit,
+                          tuple(columns))
+        return None
+
+
+def _start_us(ms: MessageSet, accel_t: list[I64]) -> int:
+    """The log's time origin: the earliest plausible timestamp of the streams the analysis reads."""
+    stamps = list(accel_t)
+    for name in ("ATT", "CTUN", "MODE", "BARO", "GPS", "XKF1", "NKF1", "EKF1", "RCOU"):
+        table = ms.get(name)
+        t = table.time_us() if table is not None and name != "GPS" else None
+        if t is not None:
+            stamps.append(t)
+    firsts = [int(t[increasing(t)][0]) for t in stamps if t.size]
+    return min(firsts) if firsts else 0
+
+
+def _modes(ms: MessageSet, b: _Builder, vehicle: str, end_s: float) -> list[ModeInterval]:
+    table = ms.get("MODE")
+    if table is None:
+        b.warnings.append("no MODE messages: flight modes unknown")
+        return []
+    t = b.times(table)
+    number_col = "ModeNum" if "ModeNum" in table.columns else "Mode"
+    if t is None or number_col not in table.columns:
+        return []
+    numbers = table.columns[number_col].astype(np.int64)
+    starts = (t - b.start_us) / 1e6
+    out: list[ModeInterval] = []
+    for s, n in zip(starts.tolist(), numbers.tolist(), strict=True):
+        if out and out[-1].number == n:
+            continue  # ArduPilot logs MODE again on re-entry and at log start
+        if out:
+            out[-1] = ModeInterval(out[-1].start_s, s, out[-1].number, out[-1].name)
+        out.append(ModeInterval(s, max(end_s, s), n, ardupilot_mode_name(n, vehicle)))
+    return out
+
+
+def _armed(ms: MessageSet, b: _Builder, end_s: float) -> list[Interval] | None:
+    """Armed intervals from ARM and EV events. Logging usually starts at arming, so a log whose first
+    event is a disarm was armed from its start."""
+    times: list[I64] = []
+    states: list[npt.NDArray[np.bool_]] = []
+    arm, ev = ms.get("ARM"), ms.get("EV")
+    if arm is not None and arm.has("ArmState") and (t := b.times(arm)) is not None:
+        times.append(t)
+        states.append(arm.columns["ArmState"].astype(np.int64) != 0)
+    if ev is not None and ev.has("Id"):
+        ev = ev.select(np.isin(ev.columns["Id"].astype(np.int64), (EV_ARMED, EV_DISARMED)))
+        if (t := b.times(ev)) is not None:
+            times.append(t)
+            states.append(ev.columns["Id"].astype(np.int64) == EV_ARMED)
+    if not times or not sum(t.size for t in times):
+        return None
+    t_all = np.concatenate(times)
+    order = np.argsort(t_all, kind="stable")
+    at_s = ((t_all[order] - b.start_us) / 1e6).tolist()
+    on_all = np.concatenate(states)[order].tolist()
+    out: list[Interval] = []
+    since: float | None = None if on_all[0] else 0.0
+    for s, on in zip(at_s, on_all, strict=True):
+        if on and since is None:
+            since = s
+        elif not on and since is not None:
+            out.append(Interval(since, s))
+            since = None
+    if since is not None:
+        out.append(Interval(since, end_s))
+    return out
+
+
+def _utc_start(ms: MessageSet, b: _Builder) -> datetime | None:
+    gps = ms.get("GPS")
+    if gps is None:
+        return None
+    if gps.has("GWk", "GMS", "TimeUS"):
+        week, tow, boot = gps.columns["GWk"], gps.columns["GMS"], gps.columns["TimeUS"].astype(np.int64)
+    elif gps.has("Week", "TimeMS", "T"):  # 3.x: TimeMS is GPS time of week, T the boot time in ms
+        week, tow, boot = gps.columns["Week"], gps.columns["TimeMS"], gps.columns["T"].astype(np.int64) * 1000
+    else:
+        return None
+    fixed = np.flatnonzero(week.astype(np.int64) > 0)
+    if not fixed.size:
+        return None
+    i = int(fixed[0])
+    utc = gps_to_utc(int(week[i]), int(tow[i]))
+    return None if utc is None else utc - timedelta(microseconds=int(boot[i]) - b.start_us)
+
+
+def _params(ms: MessageSet) -> dict[str, float]:
+    parm = ms.get("PARM")
+    if parm is None or not parm.has("Name", "Value"):
+        return {}
+    return {str(n): float(v) for n, v in zip(parm.columns["Name"], parm.columns["Value"], strict=True)}
+
+
+def _vibration(ms: MessageSet, b: _Builder) -> list[Series]:
+    vibe = ms.get("VIBE")
+    if vibe is None:
+        return []
+    if "IMU" not in vibe.columns:
+        found = b.series(["VIBE"], ["VibeX", "VibeY", "VibeZ"], "m/s/s")
+        return [found] if found else []
+    out = []
+    for inst in np.unique(vibe.columns["IMU"].astype(np.int64)).tolist():
+        s = b.series(["VIBE"], ["VibeX", "VibeY", "VibeZ", "Clip"], "m/s/s", where=("IMU", inst))
+        if s is not None:
+            out.append(Series(f"VIBE[{inst}]", s.t_s, s.values, s.unit, s.columns))
+    return out
+
+
+def flight_log(ms: MessageSet, path: str, fmt: LogFormat) -> FlightLog:
+    """Assemble the FlightLog of a DataFlash log from its decoded messages."""
+    warnings = list(ms.warnings)
+    raw = raw_accel(ms, warnings)
+    start_us = _start_us(ms, [t for _, _, t, _ in raw])
+    b = _Builder(ms, start_us, warnings)
+    accel = accel_streams(raw, start_us, warnings)
+    params = _params(ms)
+    msg = ms.get("MSG")
+    ver = ms.get("VER")
+    firmware = str(ver.columns["FWS"][0]) if ver is not None and ver.has("FWS") else None
+    sysid = int(params["SYSID_THISMAV"]) if "SYSID_THISMAV" in params else None
+    identity = identity_from_text(
+        [str(m) for m in msg.columns["Message"]] if msg is not None and msg.has("Message") else [],
+        firmware, sysid,
+    )
+    throttle = b.series(["CTUN"], ["ThO"], "1") or b.series(["CTUN"], ["ThrOut"], "1", scale=1e-3)
+    ends = [float(a.t_s[-1]) for a in accel]
+    velocity = (
+        b.series(["XKF1", "NKF1"], ["VN", "VE", "VD"], "m/s", where=("C", 0))
+        or b.series(["NKF1", "EKF1"], ["VN", "VE", "VD"], "m/s")
+    )
+    log = FlightLog(
+        path=path, format=fmt, start_us=start_us, duration_s=0.0, identity=identity, accel=accel,
+        throttle=throttle,
+        altitude_m=b.series(["CTUN"], ["Alt"], "m"),
+        climb_rate_mps=b.series(["CTUN"], ["CRt"], "m/s", scale=0.01),
+        velocity_ned_mps=velocity,
+        ground_speed_mps=b.series(["GPS"], ["Spd"], "m/s", where=("I", 0)),
+        attitude_deg=b.series(["ATT"], ["Roll", "Pitch", "Yaw"], "deg"),
+        motors_pwm=_motors(b),
+        vibration=_vibration(ms, b), params=params, utc_start=_utc_start(ms, b), warnings=warnings,
+    )
+    for s in (log.throttle, log.altitude_m, log.velocity_ned_mps, log.attitude_deg):
+        if s is not None and len(s):
+            ends.append(float(s.t_s[-1]))
+    log.duration_s = max(ends, default=0.0)
+    log.modes = _modes(ms, b, identity.vehicle_type or "copter", log.duration_s)
+    log.armed = _armed(ms, b, log.duration_s)
+    return log
+
+
+def _motors(b: _Builder) -> Series | None:
+    rcou = b.ms.get("RCOU")
+    if rcou is None:
+        return None
+    channels = [c for c in rcou.columns if c.startswith(("C", "Ch")) and c.lstrip("Ch").isdigit()]
+    return b.series(["RCOU"], channels, "us") if channels else None

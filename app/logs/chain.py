@@ -1,0 +1,94 @@
+"""Follow a chain of length-prefixed records through a byte buffer, vectorized.
+
+Binary logs are records that start with a marker and whose length is known from their header. A bare
+scan for the marker also finds false markers inside payloads (about 24 per MB in DataFlash logs), so the
+true records are those reached by hopping from one record to the next by its length. Hopping is
+sequential, but almost every hop lands on the very next candidate; only false candidates and corrupt
+regions break that. We therefore loop in Python only over those breaks, not over records.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+IntArray = npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class Chain:
+    """Which candidates are records, and the byte ranges no record covered."""
+
+    accepted: npt.NDArray[np.bool_]
+    gaps: list[tuple[int, int]]
+
+    def skipped_bytes(self) -> int:
+        return sum(end - start for start, end in self.gaps)
+
+
+def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1) -> Chain:
+    """Records among sorted candidate ``starts`` with ``lengths`` (0 = not a record) in ``size`` bytes.
+
+    After a break the walk resumes at the first candidate whose own chain continues ``confirm`` more
+    records (or ends exactly at the end of the buffer), so a lone false marker in garbage is not taken.
+    """
+    n = int(starts.size)
+    accepted = np.zeros(n, dtype=np.bool_)
+    if n == 0:
+        return Chain(accepted, [(0, size)] if size else [])
+    ends = starts + lengths
+    usable = (lengths > 0) & (ends <= size)
+    nxt = np.searchsorted(starts, ends).astype(np.int64)
+    linked = usable & (nxt < n)
+    linked[linked] = starts[nxt[linked]] == ends[linked]
+    nxt[~linked] = -1
+    clean_end = usable & (ends == size)
+
+    good = usable & (linked | clean_end)
+    for _ in range(confirm):
+        follow = good.copy()
+        follow[linked] = good[nxt[linked]]
+        good = good & (clean_end | follow)
+    resync_at = np.flatnonzero(good)
+    resync_starts = starts[resync_at]
+
+    breaks = np.flatnonzero(~(linked & (nxt == np.arange(n) + 1)))
+    block_end = breaks[np.searchsorted(breaks, np.arange(n))] if breaks.size else None
+
+    runs: list[tuple[int, int]] = []
+    gaps: list[tuple[int, int]] = []
+    covered_to = 0
+    cur = _resync(resync_at, resync_starts, 0)
+    while cur >= 0:
+        if int(starts[cur]) > covered_to:
+            gaps.append((covered_to, int(starts[cur])))
+        last = int(block_end[cur]) if block_end is not None else n - 1
+        if not usable[last]:
+            last -= 1
+        if last < cur:
+            # the chain ran into a candidate of unknown or truncated length
+            covered_to = int(starts[cur])
+            cur = _resync(resync_at, resync_starts, covered_to + 1)
+            continue
+        runs.append((cur, last))
+        covered_to = int(ends[last])
+        follow_on = int(nxt[last])
+        cur = follow_on if follow_on >= 0 else _resync(resync_at, resync_starts, covered_to)
+    if covered_to < size:
+        gaps.append((covered_to, size))
+
+    if runs:
+        marks = np.zeros(n + 1, dtype=np.int64)
+        run_arr = np.asarray(runs, dtype=np.int64)
+        np.add.at(marks, run_arr[:, 0], 1)
+        np.add.at(marks, run_arr[:, 1] + 1, -1)
+        accepted = np.cumsum(marks[:n]) > 0
+    return Chain(accepted, gaps)
+
+
+def _resync(resync_at: IntArray, resync_starts: IntArray, position: int) -> int:
+    """Index of the first confirmed candidate at or after byte ``position``; -1 if none."""
+    k = int(np.searchsorted(resync_starts, position))
+    return int(resync_at[k]) if k < resync_at.size else -1

@@ -1,0 +1,92 @@
+"""Decoded DataFlash messages, one table per message name, shared by the binary and the text reader.
+
+Values are scaled exactly as pymavlink scales them (``c``/``C``/``e``/``E`` divided by 100, ``L`` by 1e7,
+``f`` and ``g`` widened to float64), strings are ``str``, ``a`` arrays are (n, 32) int16.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+TIME_COLUMNS = ("TimeUS", "TimeMS")
+
+
+@dataclass
+class MessageTable:
+    """Every message of one name, in file order. ``order`` ranks messages across all tables of a log."""
+
+    name: str
+    columns: dict[str, npt.NDArray[np.generic]]
+    order: npt.NDArray[np.int64]
+    units: dict[str, str] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.order.size)
+
+    def has(self, *names: str) -> bool:
+        return all(n in self.columns for n in names)
+
+    def time_us(self) -> npt.NDArray[np.int64] | None:
+        """Boot time of each message in microseconds, from TimeUS or TimeMS; None without either."""
+        if "TimeUS" in self.columns:
+            return self.columns["TimeUS"].astype(np.int64)
+        if "TimeMS" in self.columns:
+            return self.columns["TimeMS"].astype(np.int64) * 1000
+        return None
+
+    def select(self, mask: npt.NDArray[np.bool_]) -> MessageTable:
+        return MessageTable(
+            self.name, {k: v[mask] for k, v in self.columns.items()}, self.order[mask], self.units
+        )
+
+    @staticmethod
+    def concat(name: str, parts: Iterable[MessageTable]) -> MessageTable:
+        """Join tables of one name (a format redefined mid-log): the columns all parts share, in order."""
+        parts = [p for p in parts if len(p)]
+        if not parts:
+            return MessageTable(name, {}, np.zeros(0, np.int64))
+        if len(parts) == 1:
+            return parts[0]
+        shared = [c for c in parts[0].columns if all(c in p.columns for p in parts[1:])]
+        order = np.concatenate([p.order for p in parts])
+        idx = np.argsort(order, kind="stable")
+        cols = {c: np.concatenate([p.columns[c] for p in parts])[idx] for c in shared}
+        units = {c: u for p in parts for c, u in p.units.items() if c in shared}
+        return MessageTable(name, cols, order[idx], units)
+
+
+@dataclass
+class MessageSet:
+    """The tables of one DataFlash log plus what the reader had to skip."""
+
+    tables: Mapping[str, MessageTable]
+    warnings: list[str] = field(default_factory=list)
+
+    def get(self, name: str) -> MessageTable | None:
+        t = self.tables.get(name)
+        return t if t is not None and len(t) else None
+
+    def time_at_order(
+        self, order: npt.NDArray[np.int64], clocks: Iterable[str]
+    ) -> npt.NDArray[np.int64] | None:
+        """Boot time (us) of messages that carry none, from the last message of ``clocks`` before each."""
+        known_o: list[npt.NDArray[np.int64]] = []
+        known_t: list[npt.NDArray[np.int64]] = []
+        for name in clocks:
+            t = self.get(name)
+            tu = t.time_us() if t is not None else None
+            if t is not None and tu is not None:
+                known_o.append(t.order)
+                known_t.append(tu)
+        if not known_o:
+            return None
+        o = np.concatenate(known_o)
+        tt = np.concatenate(known_t)
+        idx = np.argsort(o, kind="stable")
+        o, tt = o[idx], np.maximum.accumulate(tt[idx])
+        pos = np.searchsorted(o, order, side="right") - 1
+        return np.where(pos >= 0, tt[np.clip(pos, 0, None)], tt[0] if tt.size else 0)
