@@ -60,7 +60,8 @@ def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1)
     runs: list[tuple[int, int]] = []
     gaps: list[tuple[int, int]] = []
     covered_to = 0
-    cur = _resync(resync_at, resync_starts, 0)
+    # the start of the buffer is a sync point of its own; only resynchronisation needs confirming
+    cur = 0 if starts[0] == 0 and usable[0] else _resync(resync_at, resync_starts, 0)
     while cur >= 0:
         if int(starts[cur]) > covered_to:
             gaps.append((covered_to, int(starts[cur])))

@@ -122,15 +122,21 @@ class DataFlashLog:
     def messages(self) -> MessageSet:
         return MessageSet(_LazyTables(self), list(self.warnings))
 
-    def decode(self, name: str) -> MessageTable:
+    def decode(self, name: str, units: dict[int, tuple[str, str]], labels: dict[str, str],
+               mults: dict[str, float]) -> MessageTable:
         parts = []
         for i, fmt in enumerate(self.formats):
             if fmt.name != name:
                 continue
             pos = self.msg_pos[self.msg_def == i]
-            rows = _gather(self.data, pos, fmt.length).view(fmt.dtype).reshape(-1)
-            cols = {c: decode_column(fmt, rows, c) for c in fmt.columns}
-            parts.append(MessageTable(name, cols, pos))
+            table = MessageTable(name, _LazyColumns(self.data, fmt, pos), pos)
+            unit_ids, mult_ids = units.get(fmt.type_id, ("", ""))
+            for col, u, m in zip(fmt.columns, unit_ids, mult_ids, strict=False):
+                if u in labels:
+                    table.units[col] = labels[u]
+                if m in mults:
+                    table.multipliers[col] = mults[m]
+            parts.append(table)
         return MessageTable.concat(name, parts)
 
     def names(self) -> list[str]:
@@ -145,19 +151,67 @@ class _LazyTables(Mapping[str, MessageTable]):
         self._log = log
         self._names = log.names()
         self._cache: dict[str, MessageTable] = {}
+        self._units: tuple[dict[int, tuple[str, str]], dict[str, str], dict[str, float]] | None = None
 
     def __getitem__(self, name: str) -> MessageTable:
         if name not in self._names:
             raise KeyError(name)
         if name not in self._cache:
-            self._cache[name] = self._log.decode(name)
+            self._cache[name] = self._log.decode(name, *self._unit_tables())
         return self._cache[name]
+
+    def _unit_tables(self) -> tuple[dict[int, tuple[str, str]], dict[str, str], dict[str, float]]:
+        """FMTU (type -> one unit and one multiplier id per column), UNIT and MULT; empty before 3.6."""
+        if self._units is None:
+            units: dict[int, tuple[str, str]] = {}
+            labels: dict[str, str] = {}
+            mults: dict[str, float] = {}
+            if "FMTU" in self._names:
+                fmtu = self._log.decode("FMTU", {}, {}, {})
+                for t, u, m in zip(*(fmtu.columns[c].tolist() for c in ("FmtType", "UnitIds", "MultIds")),
+                                   strict=True):
+                    units[int(t)] = (str(u), str(m))
+            if "UNIT" in self._names:
+                unit = self._log.decode("UNIT", {}, {}, {})
+                labels = {chr(int(i)): str(v) for i, v in zip(unit.columns["Id"].tolist(),
+                                                             unit.columns["Label"].tolist(), strict=True)}
+            if "MULT" in self._names:
+                mult = self._log.decode("MULT", {}, {}, {})
+                mults = {chr(int(i)): float(v) for i, v in zip(mult.columns["Id"].tolist(),
+                                                              mult.columns["Mult"].tolist(), strict=True)}
+            self._units = (units, labels, mults)
+        return self._units
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._names)
 
     def __len__(self) -> int:
         return len(self._names)
+
+
+class _LazyColumns(Mapping[str, npt.NDArray[np.generic]]):
+    """Columns of one format, each gathered from the file only when first asked for."""
+
+    def __init__(self, data: U8, fmt: MessageFormat, pos: I64) -> None:
+        self._data, self._fmt, self._pos = data, fmt, pos
+        self._cache: dict[str, npt.NDArray[np.generic]] = {}
+
+    def __getitem__(self, column: str) -> npt.NDArray[np.generic]:
+        if column not in self._cache:
+            offset, dtype, ch = self._fmt.field(column)
+            raw = _gather(self._data, self._pos + offset, dtype.itemsize).view(dtype.base)
+            raw = raw.reshape((-1, *dtype.shape)) if dtype.shape else raw.reshape(-1)
+            self._cache[column] = decode_column(raw, ch)
+        return self._cache[column]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._fmt.columns)
+
+    def __len__(self) -> int:
+        return len(self._fmt.columns)
+
+    def __contains__(self, column: object) -> bool:
+        return column in self._fmt.columns
 
 
 def _gather(data: U8, pos: I64, length: int) -> U8:

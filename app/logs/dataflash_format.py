@@ -54,18 +54,15 @@ class MessageFormat:
     length: int
     position: int
 
-    @property
-    def dtype(self) -> np.dtype[np.void]:
-        fields = [("_head", "S3")] + [
-            (col, FORMAT_CHARS[ch][0]) for col, ch in zip(self.columns, self.format, strict=True)
-        ]
-        return np.dtype(fields)
-
-    def divisor(self, column: str) -> float | None:
-        return FORMAT_CHARS[self.format[self.columns.index(column)]][1]
-
-    def char(self, column: str) -> str:
-        return self.format[self.columns.index(column)]
+    def field(self, column: str) -> tuple[int, np.dtype[np.generic], str]:
+        """Byte offset in the message (header included), numpy type and format char of a column."""
+        offset = 3
+        for col, ch in zip(self.columns, self.format, strict=True):
+            dtype = np.dtype(FORMAT_CHARS[ch][0])
+            if col == column:
+                return offset, dtype, ch
+            offset += dtype.itemsize
+        raise KeyError(column)
 
 
 def _ascii(raw: bytes) -> str | None:
@@ -102,12 +99,8 @@ def fmt_of_fmt() -> MessageFormat:
     )
 
 
-def decode_column(
-    fmt: MessageFormat, rows: npt.NDArray[np.void], column: str
-) -> npt.NDArray[np.generic]:
-    """One column of structured rows, scaled and typed as pymavlink returns it."""
-    raw = rows[column]
-    ch = fmt.char(column)
+def decode_column(raw: npt.NDArray[np.generic], ch: str) -> npt.NDArray[np.generic]:
+    """Raw little-endian values of one column, scaled and typed as pymavlink returns them."""
     divisor = FORMAT_CHARS[ch][1]
     if divisor is not None:
         return raw.astype(np.float64) / divisor

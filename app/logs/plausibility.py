@@ -42,7 +42,7 @@ def clean(
 ) -> npt.NDArray[np.bool_]:
     """Mask of the samples of one stream that pass; what was dropped is added to ``warnings``."""
     rows = values.reshape(values.shape[0], -1)
-    finite = np.isfinite(rows).all(axis=1)
+    finite = np.asarray(np.isfinite(rows).all(axis=1), dtype=np.bool_)
     in_range = finite.copy()
     if limit is not None:
         in_range &= (np.abs(np.where(finite[:, None], rows, 0.0)) <= limit).all(axis=1)

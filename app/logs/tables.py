@@ -20,9 +20,10 @@ class MessageTable:
     """Every message of one name, in file order. ``order`` ranks messages across all tables of a log."""
 
     name: str
-    columns: dict[str, npt.NDArray[np.generic]]
+    columns: Mapping[str, npt.NDArray[np.generic]]
     order: npt.NDArray[np.int64]
     units: dict[str, str] = field(default_factory=dict)
+    multipliers: dict[str, float] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return int(self.order.size)
@@ -40,7 +41,8 @@ class MessageTable:
 
     def select(self, mask: npt.NDArray[np.bool_]) -> MessageTable:
         return MessageTable(
-            self.name, {k: v[mask] for k, v in self.columns.items()}, self.order[mask], self.units
+            self.name, {k: v[mask] for k, v in self.columns.items()}, self.order[mask], self.units,
+            self.multipliers,
         )
 
     @staticmethod
@@ -56,7 +58,8 @@ class MessageTable:
         idx = np.argsort(order, kind="stable")
         cols = {c: np.concatenate([p.columns[c] for p in parts])[idx] for c in shared}
         units = {c: u for p in parts for c, u in p.units.items() if c in shared}
-        return MessageTable(name, cols, order[idx], units)
+        mults = {c: m for p in parts for c, m in p.multipliers.items() if c in shared}
+        return MessageTable(name, cols, order[idx], units, mults)
 
 
 @dataclass
