@@ -29,11 +29,23 @@ def _instanced(table: MessageTable, source: str, time_column: str | None = None)
     t = table.columns[time_column].astype(np.int64) if time_column else table.time_us()
     if t is None:
         return []
-    xyz = np.column_stack([table.columns[c].astype(np.float64) for c in ("AccX", "AccY", "AccZ")])
+    xyz = np.empty((len(table), 3), np.float64)
+    for k, c in enumerate(("AccX", "AccY", "AccZ")):
+        xyz[:, k] = table.columns[c]
     if "I" not in table.columns:
         return [(source, 0, t, xyz)]
     inst = table.columns["I"].astype(np.int64)
-    return [(source, int(i), t[inst == i], xyz[inst == i]) for i in np.unique(inst)]
+    if inst.size and (inst.min() < 0 or inst.max() > 255):
+        return []  # not a sensor instance number: the table is not what its name says
+    small = inst.astype(np.uint8)
+    present = np.flatnonzero(np.bincount(small))
+    if present.size <= 1:
+        return [(source, int(present[0]) if present.size else 0, t, xyz)]
+    # one stable (radix) sort groups the interleaved instances; each group is then a slice
+    order = np.argsort(small, kind="stable")
+    bounds = np.searchsorted(inst[order], present[1:])
+    t_parts, xyz_parts = np.split(t[order], bounds), np.split(xyz[order], bounds)
+    return [(source, int(i), tp, xp) for i, tp, xp in zip(present.tolist(), t_parts, xyz_parts, strict=True)]
 
 
 def _numbered(ms: MessageSet, base: str) -> list[Raw]:
@@ -67,6 +79,7 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
     series: dict[int, tuple[list[I64], list[F64]]] = {}
     dropped = 0
     seq = rows.columns["seqno"].astype(np.int64)
+    samples = [rows.columns[c] for c in ("x", "y", "z")]
     for b in np.flatnonzero(h["type"] == ISB_ACCEL).tolist():
         members = member_rows[np.searchsorted(member_owner, b) : np.searchsorted(member_owner, b, "right")]
         count, mul, rate = int(h["smp_cnt"][b]), float(h["mul"][b]), float(h["smp_rate"][b])
@@ -77,7 +90,7 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
         ):
             dropped += 1
             continue
-        xyz = np.stack([rows.columns[c][members].reshape(-1)[:count] for c in ("x", "y", "z")], axis=1)
+        xyz = np.stack([axis[members].reshape(-1)[:count] for axis in samples], axis=1)
         t = int(h["SampleUS"][b]) + np.round(np.arange(count) * (1e6 / rate)).astype(np.int64)
         bucket = series.setdefault(int(h["instance"][b]), ([], []))
         bucket[0].append(t)
@@ -97,7 +110,9 @@ def accel_streams(raw: list[Raw], start_us: int, warnings: list[str]) -> list[Ac
     streams = []
     for source, inst, t, xyz in raw:
         keep = clean(f"{source}[{inst}]", t, xyz, warnings, ACCEL_LIMIT_MPS2)
-        if keep.any():
+        if keep.all():
+            streams.append(AccelStream(source, inst, (t - start_us) / 1e6, xyz))
+        elif keep.any():
             streams.append(AccelStream(source, inst, (t[keep] - start_us) / 1e6, xyz[keep]))
     if not streams:
         warnings.append("no accelerometer data (no IMU, ACC or ISBD messages)")

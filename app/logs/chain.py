@@ -40,22 +40,29 @@ def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1)
         return Chain(accepted, [(0, size)] if size else [])
     ends = starts + lengths
     usable = (lengths > 0) & (ends <= size)
-    nxt = np.searchsorted(starts, ends).astype(np.int64)
-    linked = usable & (nxt < n)
-    linked[linked] = starts[nxt[linked]] == ends[linked]
-    nxt[~linked] = -1
+    # almost every record ends where the next candidate starts; search only for the others
+    simple = np.zeros(n, dtype=np.bool_)
+    simple[:-1] = usable[:-1] & (ends[:-1] == starts[1:])
+    rest = np.flatnonzero(usable & ~simple)
+    found = np.searchsorted(starts, ends[rest]).astype(np.int64)
+    hit = found < n
+    hit[hit] = starts[found[hit]] == ends[rest[hit]]
+    linked = simple.copy()
+    linked[rest[hit]] = True
     clean_end = usable & (ends == size)
 
+    linked_far, target = rest[hit], found[hit]
     good = usable & (linked | clean_end)
     for _ in range(confirm):
-        follow = good.copy()
-        follow[linked] = good[nxt[linked]]
-        good = good & (clean_end | follow)
+        follow = np.zeros(n, dtype=np.bool_)
+        follow[:-1] = simple[:-1] & good[1:]
+        follow[linked_far] = good[target]
+        good &= clean_end | follow
     resync_at = np.flatnonzero(good)
     resync_starts = starts[resync_at]
 
-    breaks = np.flatnonzero(~(linked & (nxt == np.arange(n) + 1)))
-    block_end = breaks[np.searchsorted(breaks, np.arange(n))] if breaks.size else None
+    breaks = np.flatnonzero(~simple)  # always holds n - 1
+    far = dict(zip(linked_far.tolist(), target.tolist(), strict=True))
 
     runs: list[tuple[int, int]] = []
     gaps: list[tuple[int, int]] = []
@@ -65,7 +72,7 @@ def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1)
     while cur >= 0:
         if int(starts[cur]) > covered_to:
             gaps.append((covered_to, int(starts[cur])))
-        last = int(block_end[cur]) if block_end is not None else n - 1
+        last = int(breaks[np.searchsorted(breaks, cur)])
         if not usable[last]:
             last -= 1
         if last < cur:
@@ -75,17 +82,13 @@ def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1)
             continue
         runs.append((cur, last))
         covered_to = int(ends[last])
-        follow_on = int(nxt[last])
+        follow_on = far.get(last, -1)
         cur = follow_on if follow_on >= 0 else _resync(resync_at, resync_starts, covered_to)
     if covered_to < size:
         gaps.append((covered_to, size))
 
-    if runs:
-        marks = np.zeros(n + 1, dtype=np.int64)
-        run_arr = np.asarray(runs, dtype=np.int64)
-        np.add.at(marks, run_arr[:, 0], 1)
-        np.add.at(marks, run_arr[:, 1] + 1, -1)
-        accepted = np.cumsum(marks[:n]) > 0
+    for first, last in runs:
+        accepted[first : last + 1] = True
     return Chain(accepted, gaps)
 
 

@@ -74,6 +74,7 @@ class DataFlashLog:
         keep = chain.accepted & (def_index >= 0)
         self.msg_pos = heads[keep]
         self.msg_def = def_index[keep]
+        self._by_def: tuple[I64, I64] | None = None
         if not self.msg_pos.size:
             raise LogFormatError("no DataFlash messages found (no FMT definitions on a message chain)")
         self.warnings.extend(_chain_warnings(chain, data, int(heads.size - keep.sum())))
@@ -85,7 +86,7 @@ class DataFlashLog:
         formats = [fmt_of_fmt()]
         notes: list[str] = []
         if pos.size:
-            rows = _gather(self.data, pos, FMT_LENGTH).view(FMT_DTYPE).reshape(-1)
+            rows = _gather(self.data, pos, FMT_DTYPE)
             for p, rec in zip(pos.tolist(), rows, strict=True):
                 fmt, why = parse_fmt(rec, p)
                 if fmt is not None and fmt.type_id != FMT_TYPE:
@@ -96,8 +97,6 @@ class DataFlashLog:
 
     def _lengths(self, formats: list[MessageFormat]) -> tuple[I64, I64]:
         """For each header: the index into ``formats`` of the definition in force there, and its length."""
-        n = self.heads.size
-        def_index = np.full(n, -1, np.int64)
         by_type: dict[int, list[int]] = {}
         for i, f in enumerate(formats):
             by_type.setdefault(f.type_id, []).append(i)
@@ -107,20 +106,28 @@ class DataFlashLog:
             if len(idx) == 1:
                 single[t] = idx[0]
                 first_pos[t] = formats[idx[0]].position
-        hit = single[self.types] >= 0
-        hit &= self.heads > first_pos[self.types]
-        def_index[hit] = single[self.types[hit]]
+        candidate = single[self.types]
+        def_index = np.where(self.heads > first_pos[self.types], candidate, -1)
         for t, idx in by_type.items():
             if len(idx) > 1:  # redefined mid-log: each message takes the last definition before it
                 sel = np.flatnonzero(self.types == t)
                 fpos = np.array([formats[i].position for i in idx], np.int64)
                 k = np.searchsorted(fpos, self.heads[sel], side="right") - 1
                 def_index[sel[k >= 0]] = np.asarray(idx, np.int64)[k[k >= 0]]
-        lengths = np.array([f.length for f in formats], np.int64)
-        return def_index, np.where(def_index >= 0, lengths[def_index], 0)
+        lengths = np.array([f.length for f in formats] + [0], np.int64)  # index -1: no format
+        return def_index, lengths[def_index]
 
     def messages(self) -> MessageSet:
         return MessageSet(_LazyTables(self), list(self.warnings))
+
+    def _positions(self, def_index: int) -> I64:
+        """Positions of the messages of one format definition, grouped once for all of them."""
+        if self._by_def is None:
+            order = np.argsort(self.msg_def.astype(np.uint16), kind="stable")  # radix sort
+            bounds = np.searchsorted(self.msg_def[order], np.arange(len(self.formats) + 1))
+            self._by_def = (self.msg_pos[order], bounds)
+        pos, bounds = self._by_def
+        return pos[bounds[def_index] : bounds[def_index + 1]]
 
     def decode(self, name: str, units: dict[int, tuple[str, str]], labels: dict[str, str],
                mults: dict[str, float]) -> MessageTable:
@@ -128,7 +135,7 @@ class DataFlashLog:
         for i, fmt in enumerate(self.formats):
             if fmt.name != name:
                 continue
-            pos = self.msg_pos[self.msg_def == i]
+            pos = self._positions(i)
             table = MessageTable(name, _LazyColumns(self.data, fmt, pos), pos)
             unit_ids, mult_ids = units.get(fmt.type_id, ("", ""))
             for col, u, m in zip(fmt.columns, unit_ids, mult_ids, strict=False):
@@ -140,7 +147,7 @@ class DataFlashLog:
         return MessageTable.concat(name, parts)
 
     def names(self) -> list[str]:
-        used = set(np.unique(self.msg_def).tolist())
+        used = set(np.flatnonzero(np.bincount(self.msg_def, minlength=len(self.formats))).tolist())
         return sorted({f.name for i, f in enumerate(self.formats) if i in used})
 
 
@@ -190,19 +197,19 @@ class _LazyTables(Mapping[str, MessageTable]):
 
 
 class _LazyColumns(Mapping[str, npt.NDArray[np.generic]]):
-    """Columns of one format, each gathered from the file only when first asked for."""
+    """Columns of one format. The rows are gathered from the file once, when a column is first read;
+    columns are decoded from them on each access (a strided copy), so nothing is held twice."""
 
     def __init__(self, data: U8, fmt: MessageFormat, pos: I64) -> None:
         self._data, self._fmt, self._pos = data, fmt, pos
-        self._cache: dict[str, npt.NDArray[np.generic]] = {}
+        self._rows: npt.NDArray[np.void] | None = None
 
     def __getitem__(self, column: str) -> npt.NDArray[np.generic]:
-        if column not in self._cache:
-            offset, dtype, ch = self._fmt.field(column)
-            raw = _gather(self._data, self._pos + offset, dtype.itemsize).view(dtype.base)
-            raw = raw.reshape((-1, *dtype.shape)) if dtype.shape else raw.reshape(-1)
-            self._cache[column] = decode_column(raw, ch)
-        return self._cache[column]
+        if column not in self._fmt.columns:
+            raise KeyError(column)
+        if self._rows is None:
+            self._rows = _gather(self._data, self._pos, self._fmt.dtype)
+        return decode_column(self._rows[column], self._fmt.char(column))
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._fmt.columns)
@@ -214,12 +221,19 @@ class _LazyColumns(Mapping[str, npt.NDArray[np.generic]]):
         return column in self._fmt.columns
 
 
-def _gather(data: U8, pos: I64, length: int) -> U8:
-    """Rows of ``length`` bytes starting at each of ``pos``, copied into one contiguous array."""
-    if not pos.size:
-        return np.zeros((0, length), np.uint8)
-    windows = np.lib.stride_tricks.as_strided(data, shape=(data.size - length + 1, length), strides=(1, 1))
-    return np.ascontiguousarray(windows[pos])
+def _gather(data: U8, pos: I64, dtype: np.dtype[np.void]) -> npt.NDArray[np.void]:
+    """The records of ``dtype`` starting at each of ``pos``, copied into one array.
+
+    The file is viewed as overlapping records, one starting at every byte, so numpy copies each
+    record whole with a single fancy index.
+    """
+    count = int(data.size) - dtype.itemsize + 1
+    if not pos.size or count <= 0:
+        return np.zeros(0, dtype)
+    # copied as opaque bytes: numpy copies a void item with one memcpy, a structured one field by field
+    records = np.ndarray(shape=(count,), dtype=np.dtype((np.void, dtype.itemsize)), buffer=data,
+                         offset=0, strides=(1,))
+    return records[pos].view(dtype)
 
 
 def _chain_warnings(chain: Chain, data: U8, false_headers: int) -> list[str]:

@@ -1,17 +1,31 @@
-"""Flight-mode numbers to names, for ArduPilot (per vehicle type) and PX4 (``vehicle_status.nav_state``)."""
+"""Flight-mode numbers to names: ArduPilot's per vehicle type, PX4's ``vehicle_status.nav_state``."""
 
 from __future__ import annotations
 
-from pymavlink import mavutil
-
-# MAV_TYPE numbers pymavlink's tables are keyed by: 2 = quadrotor (ArduCopter), 1 = fixed wing (ArduPlane).
-_ARDUPILOT_MAV_TYPE = {"copter": 2, "plane": 1, "rover": 10, "sub": 12}
+ARDUCOPTER_MODES = {
+    0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL", 7: "CIRCLE",
+    8: "POSITION", 9: "LAND", 10: "OF_LOITER", 11: "DRIFT", 13: "SPORT", 14: "FLIP", 15: "AUTOTUNE",
+    16: "POSHOLD", 17: "BRAKE", 18: "THROW", 19: "AVOID_ADSB", 20: "GUIDED_NOGPS", 21: "SMART_RTL",
+    22: "FLOWHOLD", 23: "FOLLOW", 24: "ZIGZAG", 25: "SYSTEMID", 26: "AUTOROTATE", 27: "AUTO_RTL",
+    28: "TURTLE", 29: "RATE_ACRO",
+}  # fmt: skip
+ARDUPLANE_MODES = {
+    0: "MANUAL", 1: "CIRCLE", 2: "STABILIZE", 3: "TRAINING", 4: "ACRO", 5: "FBWA", 6: "FBWB", 7: "CRUISE",
+    8: "AUTOTUNE", 10: "AUTO", 11: "RTL", 12: "LOITER", 13: "TAKEOFF", 14: "AVOID_ADSB", 15: "GUIDED",
+    17: "QSTABILIZE", 18: "QHOVER", 19: "QLOITER", 20: "QLAND", 21: "QRTL", 22: "QAUTOTUNE", 23: "QACRO",
+    16: "INITIALISING", 24: "THERMAL", 25: "LOITERALTQLAND", 26: "AUTOLAND",
+}  # fmt: skip
+ARDUROVER_MODES = {
+    0: "MANUAL", 1: "ACRO", 3: "STEERING", 4: "HOLD", 5: "LOITER", 6: "FOLLOW", 7: "SIMPLE", 10: "AUTO",
+    11: "RTL", 12: "SMART_RTL", 15: "GUIDED",
+}  # fmt: skip
+_BY_VEHICLE = {"copter": ARDUCOPTER_MODES, "plane": ARDUPLANE_MODES, "rover": ARDUROVER_MODES}
 
 PX4_NAV_STATES = {
     0: "MANUAL", 1: "ALTCTL", 2: "POSCTL", 3: "AUTO_MISSION", 4: "AUTO_LOITER", 5: "AUTO_RTL",
     10: "ACRO", 12: "DESCEND", 13: "TERMINATION", 14: "OFFBOARD", 15: "STAB", 17: "AUTO_TAKEOFF",
     18: "AUTO_LAND", 19: "AUTO_FOLLOW_TARGET", 20: "AUTO_PRECLAND", 21: "ORBIT", 22: "AUTO_VTOL_TAKEOFF",
-}
+}  # fmt: skip
 
 
 def vehicle_from_firmware(firmware: str | None) -> str:
@@ -24,8 +38,7 @@ def vehicle_from_firmware(firmware: str | None) -> str:
 
 
 def ardupilot_mode_name(number: int, vehicle: str = "copter") -> str:
-    table = mavutil.mode_mapping_bynumber(_ARDUPILOT_MAV_TYPE.get(vehicle, 2)) or {}
-    return str(table.get(number, f"MODE{number}"))
+    return _BY_VEHICLE.get(vehicle, ARDUCOPTER_MODES).get(number, f"MODE{number}")
 
 
 def px4_mode_name(nav_state: int) -> str:

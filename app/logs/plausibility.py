@@ -17,7 +17,7 @@ def increasing(t: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
     """
     n = t.size
     keep = np.ones(n, dtype=np.bool_)
-    if n < 2:
+    if n < 2 or bool((t[1:] > t[:-1]).all()):
         return keep
     if n >= 3:
         mid = t[1:-1]
