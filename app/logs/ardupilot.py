@@ -34,6 +34,7 @@ class _Builder:
         t = table.time_us()
         return t if t is not None else self.ms.time_at_order(table.order, CLOCKS)
 
+
     def series(
         self, names: Sequence[str], columns: Sequence[str], unit: str, scale: float = 1.0,
         where: tuple[str, int] | None = None,
@@ -45,10 +46,12 @@ class _Builder:
                 continue
             if where is not None and where[0] in table.columns:
                 table = table.select(table.columns[where[0]].astype(np.int64) == where[1])
-            t = self.times(table)
-            if t is None or not len(table):
+            if not len(table):
                 continue
-            values = np.column_stack([table.columns[c].astype(np.float64) for c in columns]) * scale
+            t = self.times(table)
+            if t is None:
+                continue
+            values = table.fetch_matrix(*columns) * scale
             keep = clean(f"{name}.{','.join(columns)}", t, values, self.warnings)
             flat = values[keep] if len(columns) > 1 else values[keep, 0]
             return Series(f"{name}.{','.join(columns)}", (t[keep] - self.start_us) / 1e6, flat, unit,

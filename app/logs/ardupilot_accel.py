@@ -24,28 +24,33 @@ ISB_ROW = 32
 
 
 def _instanced(table: MessageTable, source: str, time_column: str | None = None) -> list[Raw]:
-    if not table.has("AccX", "AccY", "AccZ"):
+    """One raw stream per sensor instance of a table with AccX/AccY/AccZ (and maybe ``I``)."""
+    found = (time_column, 1) if time_column else table.time_column()
+    if found is None or not table.has("AccX", "AccY", "AccZ"):
         return []
-    t = table.columns[time_column].astype(np.int64) if time_column else table.time_us()
-    if t is None:
-        return []
-    xyz = np.empty((len(table), 3), np.float64)
-    for k, c in enumerate(("AccX", "AccY", "AccZ")):
-        xyz[:, k] = table.columns[c]
-    if "I" not in table.columns:
-        return [(source, 0, t, xyz)]
-    inst = table.columns["I"].astype(np.int64)
-    if inst.size and (inst.min() < 0 or inst.max() > 255):
-        return []  # not a sensor instance number: the table is not what its name says
-    small = inst.astype(np.uint8)
-    present = np.flatnonzero(np.bincount(small))
-    if present.size <= 1:
-        return [(source, int(present[0]) if present.size else 0, t, xyz)]
-    # one stable (radix) sort groups the interleaved instances; each group is then a slice
-    order = np.argsort(small, kind="stable")
-    bounds = np.searchsorted(inst[order], present[1:])
-    t_parts, xyz_parts = np.split(t[order], bounds), np.split(xyz[order], bounds)
-    return [(source, int(i), tp, xp) for i, tp, xp in zip(present.tolist(), t_parts, xyz_parts, strict=True)]
+    instances = [0]
+    bounds = np.zeros(0, np.int64)
+    if "I" in table.columns:
+        inst = table.columns["I"]
+        if inst.size and (inst.min() < 0 or inst.max() > 255):
+            return []  # not sensor instance numbers: the table is not what its name says
+        small = inst.astype(np.uint8)
+        present = np.flatnonzero(np.bincount(small))
+        instances = present.tolist() or [0]
+        if present.size > 1:
+            # reorder the messages by instance before decoding, so each stream is one slice
+            order = np.argsort(small, kind="stable")
+            table = table.take(order)
+            bounds = np.searchsorted(small[order], present[1:])
+    (t_raw,) = table.fetch(found[0])
+    t = t_raw.view(np.int64) if t_raw.dtype == np.uint64 else t_raw.astype(np.int64, copy=False)
+    if found[1] != 1:
+        t *= found[1]
+    xyz = table.fetch_matrix("AccX", "AccY", "AccZ")
+    return [
+        (source, i, tp, xp)
+        for i, tp, xp in zip(instances, np.split(t, bounds), np.split(xyz, bounds), strict=True)
+    ]
 
 
 def _numbered(ms: MessageSet, base: str) -> list[Raw]:
@@ -76,28 +81,38 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
     matched[matched] = rows.columns["N"][matched].astype(np.int64) == h["N"][owner[matched]].astype(np.int64)
     member_rows = np.flatnonzero(matched)
     member_owner = owner[matched]  # non-decreasing: rows follow their header in the file
-    series: dict[int, tuple[list[I64], list[F64]]] = {}
-    dropped = 0
     seq = rows.columns["seqno"].astype(np.int64)
-    samples = [rows.columns[c] for c in ("x", "y", "z")]
+    good: dict[int, list[tuple[int, I64]]] = {}
+    dropped = 0
     for b in np.flatnonzero(h["type"] == ISB_ACCEL).tolist():
         members = member_rows[np.searchsorted(member_owner, b) : np.searchsorted(member_owner, b, "right")]
-        count, mul, rate = int(h["smp_cnt"][b]), float(h["mul"][b]), float(h["smp_rate"][b])
+        count, rate = int(h["smp_cnt"][b]), float(h["smp_rate"][b])
         need = -(-count // ISB_ROW)
         if (
-            count <= 0 or mul <= 0 or not 0 < rate < 1e5 or members.size != need
+            count <= 0 or float(h["mul"][b]) <= 0 or not 0 < rate < 1e5 or members.size != need
             or not np.array_equal(seq[members], np.arange(need))
         ):
             dropped += 1
-            continue
-        xyz = np.stack([axis[members].reshape(-1)[:count] for axis in samples], axis=1)
-        t = int(h["SampleUS"][b]) + np.round(np.arange(count) * (1e6 / rate)).astype(np.int64)
-        bucket = series.setdefault(int(h["instance"][b]), ([], []))
-        bucket[0].append(t)
-        bucket[1].append(xyz.astype(np.float64) / mul)
+        else:
+            good.setdefault(int(h["instance"][b]), []).append((b, members))
     if dropped:
         warnings.append(f"ISBD: dropped {dropped} incomplete or inconsistent accelerometer batches")
-    return [("ISBD", i, np.concatenate(ts), np.concatenate(vs)) for i, (ts, vs) in sorted(series.items())]
+    samples = rows.fetch("x", "y", "z")
+    out: list[Raw] = []
+    for inst, batches in sorted(good.items()):
+        total = sum(int(h["smp_cnt"][b]) for b, _ in batches)
+        t, xyz = np.empty(total, np.int64), np.empty((total, 3), np.float64)
+        at = 0
+        for b, members in batches:
+            count = int(h["smp_cnt"][b])
+            for k, axis in enumerate(samples):
+                xyz[at : at + count, k] = axis[members].reshape(-1)[:count]
+            xyz[at : at + count] /= float(h["mul"][b])
+            step_us = 1e6 / float(h["smp_rate"][b])
+            t[at : at + count] = int(h["SampleUS"][b]) + np.round(np.arange(count) * step_us).astype(np.int64)
+            at += count
+        out.append(("ISBD", inst, t, xyz))
+    return out
 
 
 def raw_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
@@ -106,15 +121,21 @@ def raw_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
 
 
 def accel_streams(raw: list[Raw], start_us: int, warnings: list[str]) -> list[AccelStream]:
-    """The streams of ``raw_accel`` cleaned, with times in seconds since ``start_us``."""
+    """The streams of ``raw_accel`` cleaned, with times in seconds since ``start_us``.
+
+    Consumes ``raw``: each stream's raw arrays are let go as soon as it is converted.
+    """
     streams = []
-    for source, inst, t, xyz in raw:
+    while raw:
+        source, inst, t, xyz = raw.pop(0)
         keep = clean(f"{source}[{inst}]", t, xyz, warnings, ACCEL_LIMIT_MPS2)
-        if keep.all():
-            streams.append(AccelStream(source, inst, (t - start_us) / 1e6, xyz))
-        elif keep.any():
-            streams.append(AccelStream(source, inst, (t[keep] - start_us) / 1e6, xyz[keep]))
+        if not keep.all():
+            t, xyz = t[keep], xyz[keep]
+        if t.size:
+            t_s = t.astype(np.float64)  # exact: boot times in microseconds are far below 2**53
+            t_s -= start_us
+            t_s /= 1e6
+            streams.append(AccelStream(source, inst, t_s, xyz))
     if not streams:
         warnings.append("no accelerometer data (no IMU, ACC or ISBD messages)")
     return streams
-

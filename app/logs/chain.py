@@ -9,6 +9,7 @@ regions break that. We therefore loop in Python only over those breaks, not over
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,11 +29,18 @@ class Chain:
         return sum(end - start for start, end in self.gaps)
 
 
-def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1) -> Chain:
+def walk_chain(
+    starts: IntArray, lengths: IntArray, size: int, confirm: int = 1,
+    padded: Callable[[int], bool] | None = None,
+) -> Chain:
     """Records among sorted candidate ``starts`` with ``lengths`` (0 = not a record) in ``size`` bytes.
 
     After a break the walk resumes at the first candidate whose own chain continues ``confirm`` more
-    records (or ends exactly at the end of the buffer), so a lone false marker in garbage is not taken.
+    records (or ends exactly at the end of the buffer, or at a candidate of unknown length: a marker
+    where the record says the next one starts), so a lone false marker in garbage is not taken.
+
+    ``padded(end)`` says whether a record ending at byte ``end`` may be one cut short and completed by
+    fill bytes; such a record is not taken at the end of a run, where no next record vouches for it.
     """
     n = int(starts.size)
     accepted = np.zeros(n, dtype=np.bool_)
@@ -55,11 +63,9 @@ def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1)
     good = usable & (linked | clean_end)
     for _ in range(confirm):
         follow = np.zeros(n, dtype=np.bool_)
-        follow[:-1] = simple[:-1] & good[1:]
-        follow[linked_far] = good[target]
+        follow[:-1] = simple[:-1] & (good[1:] | ~usable[1:])
+        follow[linked_far] = good[target] | ~usable[target]
         good &= clean_end | follow
-    resync_at = np.flatnonzero(good)
-    resync_starts = starts[resync_at]
 
     breaks = np.flatnonzero(~simple)  # always holds n - 1
     far = dict(zip(linked_far.tolist(), target.tolist(), strict=True))
@@ -68,22 +74,24 @@ def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1)
     gaps: list[tuple[int, int]] = []
     covered_to = 0
     # the start of the buffer is a sync point of its own; only resynchronisation needs confirming
-    cur = 0 if starts[0] == 0 and usable[0] else _resync(resync_at, resync_starts, 0)
+    cur = 0 if starts[0] == 0 and usable[0] else _resync(good, starts, 0)
     while cur >= 0:
         if int(starts[cur]) > covered_to:
             gaps.append((covered_to, int(starts[cur])))
         last = int(breaks[np.searchsorted(breaks, cur)])
-        if not usable[last]:
+        if not usable[last] or (
+            padded is not None and not linked[last] and not clean_end[last] and padded(int(ends[last]))
+        ):
             last -= 1
         if last < cur:
             # the chain ran into a candidate of unknown or truncated length
             covered_to = int(starts[cur])
-            cur = _resync(resync_at, resync_starts, covered_to + 1)
+            cur = _resync(good, starts, covered_to + 1)
             continue
         runs.append((cur, last))
         covered_to = int(ends[last])
         follow_on = far.get(last, -1)
-        cur = follow_on if follow_on >= 0 else _resync(resync_at, resync_starts, covered_to)
+        cur = follow_on if follow_on >= 0 else _resync(good, starts, covered_to)
     if covered_to < size:
         gaps.append((covered_to, size))
 
@@ -92,7 +100,17 @@ def walk_chain(starts: IntArray, lengths: IntArray, size: int, confirm: int = 1)
     return Chain(accepted, gaps)
 
 
-def _resync(resync_at: IntArray, resync_starts: IntArray, position: int) -> int:
-    """Index of the first confirmed candidate at or after byte ``position``; -1 if none."""
-    k = int(np.searchsorted(resync_starts, position))
-    return int(resync_at[k]) if k < resync_at.size else -1
+def _resync(good: npt.NDArray[np.bool_], starts: IntArray, position: int) -> int:
+    """Index of the first confirmed candidate at or after byte ``position``; -1 if none.
+
+    Searched in growing windows: right after a break the next good record is usually close.
+    """
+    k = int(np.searchsorted(starts, position))
+    step = 256
+    while k < good.size:
+        window = good[k : k + step]
+        if window.any():
+            return k + int(np.argmax(window))
+        k += window.size
+        step *= 4
+    return -1

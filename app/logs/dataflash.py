@@ -8,8 +8,7 @@ Tables are decoded lazily, one message name at a time, by gathering whole rows i
 
 from __future__ import annotations
 
-import mmap
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -23,70 +22,91 @@ from app.logs.dataflash_format import (
     FMT_TYPE,
     MessageFormat,
     decode_column,
+    decoded_dtype,
     fmt_of_fmt,
     parse_fmt,
 )
-from app.logs.tables import MessageSet, MessageTable
+from app.logs.mapped import BLOCK_BYTES, BLOCK_RECORDS, MappedFile
+from app.logs.tables import LazyColumns, MessageSet, MessageTable
 
 U8 = npt.NDArray[np.uint8]
 I64 = npt.NDArray[np.int64]
+# message names are identifiers: a byte that cannot start one marks a false FMT header
+_NAME_START = np.zeros(256, np.bool_)
+_NAME_START[[ord(c) for c in "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_"]] = True
 
 
-def find_headers(data: U8) -> I64:
-    """Offsets of every ``A3 95`` pair, comparing two bytes at a time at even and at odd offsets."""
-    size = int(data.size)
-    if size < 3:
-        return np.zeros(0, np.int64)
+def find_headers(mapped: MappedFile) -> tuple[I64, U8]:
+    """Offset and type byte of every ``A3 95`` pair, two bytes compared at a time, chunk by chunk.
+
+    Offsets are int32 when the file is below 2 GiB: half the memory for every per-message array.
+    """
     marker = np.uint16(0x95A3)
-    even = np.flatnonzero(data[: (size - 1) // 2 * 2].view("<u2") == marker) * 2
-    odd = np.flatnonzero(data[1 : 1 + (size - 2) // 2 * 2].view("<u2") == marker) * 2 + 1
-    heads = np.concatenate([even, odd])
-    heads.sort(kind="stable")
-    heads = heads[heads + 3 <= size]
-    return heads.astype(np.int64)
+    offset_type = np.int32 if mapped.size < 2**31 - 2**16 else np.int64
+    heads: list[I64] = []
+    types: list[U8] = []
+    for start, chunk in mapped.chunks(overlap=2):
+        found = []
+        for parity in (0, 1):
+            pairs = chunk[parity : parity + (chunk.size - parity) // 2 * 2]
+            found.append(np.flatnonzero(pairs.view("<u2") == marker) * 2 + parity)
+        local = np.concatenate(found)
+        local.sort(kind="stable")
+        # a header needs its type byte; headers in the overlap belong to the next chunk
+        local = local[(local + 2 < chunk.size) & (local < BLOCK_BYTES)]
+        heads.append((local + start).astype(offset_type))
+        types.append(chunk[local + 2])
+    if not heads:
+        return np.zeros(0, offset_type), np.zeros(0, np.uint8)
+    return np.concatenate(heads), np.concatenate(types)
 
 
 class DataFlashLog:
     """The message chain of one DataFlash binary; ``messages()`` gives the decoded tables."""
 
-    def __init__(self, data: U8) -> None:
-        self.data = data
-        self.size = int(data.size)
+    def __init__(self, mapped: MappedFile) -> None:
+        self.mapped = mapped
+        self.size = mapped.size
         self.warnings: list[str] = []
-        heads = find_headers(data)
-        self.types = data[heads + 2].astype(np.int64) if heads.size else np.zeros(0, np.int64)
-        self.heads = heads
+        heads, types = find_headers(mapped)
         rejected: set[int] = set()
         for _ in range(4):
-            formats, notes = self._formats(rejected)
-            def_index, lengths = self._lengths(formats)
-            chain = walk_chain(heads, lengths, self.size)
+            formats, notes = self._formats(heads, types, rejected)
+            def_index, lengths = _lengths(heads, types, formats)
+            chain = walk_chain(heads, lengths, self.size, padded=self._zero_filled)
+            del lengths
             # an FMT that is not on the chain sat inside another message; forget it and walk again
             off_chain = {f.position for f in formats if f.position >= 0} - set(
-                heads[chain.accepted & (self.types == FMT_TYPE)].tolist()
+                heads[chain.accepted & (types == FMT_TYPE)].tolist()
             )
             if not off_chain:
                 break
             rejected |= off_chain
         self.formats = formats
         self.warnings.extend(sorted(set(notes)))
-        self.chain = chain
         keep = chain.accepted & (def_index >= 0)
-        self.msg_pos = heads[keep]
-        self.msg_def = def_index[keep]
-        self._by_def: tuple[I64, I64] | None = None
-        if not self.msg_pos.size:
+        msg_def = def_index[keep].astype(np.uint16 if len(formats) < 2**16 else np.int32)
+        if not msg_def.size:
             raise LogFormatError("no DataFlash messages found (no FMT definitions on a message chain)")
-        self.warnings.extend(_chain_warnings(chain, data, int(heads.size - keep.sum())))
+        if not msg_def.any():  # definition 0 is the FMT of FMT
+            raise LogFormatError("no DataFlash data messages found (the log holds only FMT definitions)")
+        self.warnings.extend(_chain_warnings(chain, mapped.data, int(heads.size - msg_def.size)))
+        # group message positions by format definition once; every table is then one slice
+        order = np.argsort(msg_def, kind="stable")  # a radix sort when keys are 16-bit
+        self._positions = heads[keep][order]
+        self._bounds = np.searchsorted(msg_def[order], np.arange(len(formats) + 1))
 
-    def _formats(self, rejected: set[int]) -> tuple[list[MessageFormat], list[str]]:
+    def _formats(
+        self, heads: I64, types: U8, rejected: set[int]
+    ) -> tuple[list[MessageFormat], list[str]]:
         """Every plausible FMT in file order (the FMT of FMT first); unusable ones become notes."""
-        pos = self.heads[(self.types == FMT_TYPE) & (self.heads + FMT_LENGTH <= self.size)]
+        pos = heads[(types == FMT_TYPE) & (heads + FMT_LENGTH <= self.size)]
         pos = pos[~np.isin(pos, np.fromiter(rejected, np.int64, len(rejected)))]
+        pos = pos[_NAME_START[self.mapped.data[pos + 5]]]  # parse_fmt would reject the others one by one
         formats = [fmt_of_fmt()]
         notes: list[str] = []
         if pos.size:
-            rows = _gather(self.data, pos, FMT_DTYPE)
+            rows = self.mapped.gather(pos, FMT_DTYPE)
             for p, rec in zip(pos.tolist(), rows, strict=True):
                 fmt, why = parse_fmt(rec, p)
                 if fmt is not None and fmt.type_id != FMT_TYPE:
@@ -95,39 +115,16 @@ class DataFlashLog:
                     notes.append(why + "; its messages were skipped")
         return formats, notes
 
-    def _lengths(self, formats: list[MessageFormat]) -> tuple[I64, I64]:
-        """For each header: the index into ``formats`` of the definition in force there, and its length."""
-        by_type: dict[int, list[int]] = {}
-        for i, f in enumerate(formats):
-            by_type.setdefault(f.type_id, []).append(i)
-        single = np.full(256, -1, np.int64)
-        first_pos = np.zeros(256, np.int64)
-        for t, idx in by_type.items():
-            if len(idx) == 1:
-                single[t] = idx[0]
-                first_pos[t] = formats[idx[0]].position
-        candidate = single[self.types]
-        def_index = np.where(self.heads > first_pos[self.types], candidate, -1)
-        for t, idx in by_type.items():
-            if len(idx) > 1:  # redefined mid-log: each message takes the last definition before it
-                sel = np.flatnonzero(self.types == t)
-                fpos = np.array([formats[i].position for i in idx], np.int64)
-                k = np.searchsorted(fpos, self.heads[sel], side="right") - 1
-                def_index[sel[k >= 0]] = np.asarray(idx, np.int64)[k[k >= 0]]
-        lengths = np.array([f.length for f in formats] + [0], np.int64)  # index -1: no format
-        return def_index, lengths[def_index]
+    def _zero_filled(self, end: int) -> bool:
+        """Whether a message ending at ``end`` may be a cut-short one that zero fill completed."""
+        data = self.mapped.data
+        return end < self.size and data[end] == 0 and data[end - 1] == 0
 
     def messages(self) -> MessageSet:
         return MessageSet(_LazyTables(self), list(self.warnings))
 
-    def _positions(self, def_index: int) -> I64:
-        """Positions of the messages of one format definition, grouped once for all of them."""
-        if self._by_def is None:
-            order = np.argsort(self.msg_def.astype(np.uint16), kind="stable")  # radix sort
-            bounds = np.searchsorted(self.msg_def[order], np.arange(len(self.formats) + 1))
-            self._by_def = (self.msg_pos[order], bounds)
-        pos, bounds = self._by_def
-        return pos[bounds[def_index] : bounds[def_index + 1]]
+    def positions(self, def_index: int) -> I64:
+        return self._positions[self._bounds[def_index] : self._bounds[def_index + 1]]
 
     def decode(self, name: str, units: dict[int, tuple[str, str]], labels: dict[str, str],
                mults: dict[str, float]) -> MessageTable:
@@ -135,8 +132,8 @@ class DataFlashLog:
         for i, fmt in enumerate(self.formats):
             if fmt.name != name:
                 continue
-            pos = self._positions(i)
-            table = MessageTable(name, _LazyColumns(self.data, fmt, pos), pos)
+            pos = self.positions(i)
+            table = MessageTable(name, _FileColumns(self.mapped, fmt, pos), pos)
             unit_ids, mult_ids = units.get(fmt.type_id, ("", ""))
             for col, u, m in zip(fmt.columns, unit_ids, mult_ids, strict=False):
                 if u in labels:
@@ -147,8 +144,30 @@ class DataFlashLog:
         return MessageTable.concat(name, parts)
 
     def names(self) -> list[str]:
-        used = set(np.flatnonzero(np.bincount(self.msg_def, minlength=len(self.formats))).tolist())
-        return sorted({f.name for i, f in enumerate(self.formats) if i in used})
+        used = np.flatnonzero(np.diff(self._bounds)).tolist()
+        return sorted({self.formats[i].name for i in used})
+
+
+def _lengths(heads: I64, types: U8, formats: list[MessageFormat]) -> tuple[I64, I64]:
+    """For each header: the index into ``formats`` of the definition in force there, and its length."""
+    by_type: dict[int, list[int]] = {}
+    for i, f in enumerate(formats):
+        by_type.setdefault(f.type_id, []).append(i)
+    single = np.full(256, -1, np.int32)
+    first_pos = np.zeros(256, heads.dtype)
+    for t, idx in by_type.items():
+        if len(idx) == 1:
+            single[t] = idx[0]
+            first_pos[t] = formats[idx[0]].position
+    def_index = np.where(heads > first_pos[types], single[types], -1)
+    for t, idx in by_type.items():
+        if len(idx) > 1:  # redefined mid-log: each message takes the last definition before it
+            sel = np.flatnonzero(types == t)
+            fpos = np.array([formats[i].position for i in idx], np.int64)
+            k = np.searchsorted(fpos, heads[sel], side="right") - 1
+            def_index[sel[k >= 0]] = np.asarray(idx, np.int32)[k[k >= 0]]
+    lengths = np.array([f.length for f in formats] + [0], heads.dtype)  # index -1: no format
+    return def_index, lengths[def_index]
 
 
 class _LazyTables(Mapping[str, MessageTable]):
@@ -173,21 +192,29 @@ class _LazyTables(Mapping[str, MessageTable]):
             units: dict[int, tuple[str, str]] = {}
             labels: dict[str, str] = {}
             mults: dict[str, float] = {}
-            if "FMTU" in self._names:
-                fmtu = self._log.decode("FMTU", {}, {}, {})
+            # corrupt definitions can drop these columns or make them text; ids are characters
+            if (fmtu := self._unit_table("FMTU", ["FmtType"], ["UnitIds", "MultIds"])) is not None:
                 for t, u, m in zip(*(fmtu.columns[c].tolist() for c in ("FmtType", "UnitIds", "MultIds")),
                                    strict=True):
                     units[int(t)] = (str(u), str(m))
-            if "UNIT" in self._names:
-                unit = self._log.decode("UNIT", {}, {}, {})
+            if (unit := self._unit_table("UNIT", ["Id"], ["Label"])) is not None:
                 labels = {chr(int(i)): str(v) for i, v in zip(unit.columns["Id"].tolist(),
-                                                             unit.columns["Label"].tolist(), strict=True)}
-            if "MULT" in self._names:
-                mult = self._log.decode("MULT", {}, {}, {})
+                                                             unit.columns["Label"].tolist(), strict=True)
+                          if 0 <= int(i) < 0x110000}
+            if (mult := self._unit_table("MULT", ["Id", "Mult"], [])) is not None:
                 mults = {chr(int(i)): float(v) for i, v in zip(mult.columns["Id"].tolist(),
-                                                              mult.columns["Mult"].tolist(), strict=True)}
+                                                              mult.columns["Mult"].tolist(), strict=True)
+                         if 0 <= int(i) < 0x110000}
             self._units = (units, labels, mults)
         return self._units
+
+    def _unit_table(self, name: str, numbers: Sequence[str], texts: Sequence[str]) -> MessageTable | None:
+        """FMTU, UNIT or MULT if present with its columns, and numbers where numbers belong."""
+        if name not in self._names:
+            return None
+        table = self._log.decode(name, {}, {}, {})
+        ok = table.has(*numbers, *texts) and all(table.columns[c].dtype != object for c in numbers)
+        return table if ok else None
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._names)
@@ -196,20 +223,42 @@ class _LazyTables(Mapping[str, MessageTable]):
         return len(self._names)
 
 
-class _LazyColumns(Mapping[str, npt.NDArray[np.generic]]):
-    """Columns of one format. The rows are gathered from the file once, when a column is first read;
-    columns are decoded from them on each access (a strided copy), so nothing is held twice."""
+class _FileColumns(LazyColumns):
+    """Columns of one format, decoded from the mapped file on each access and never held. Messages
+    are copied in blocks, so decoding needs little memory beyond the columns it returns."""
 
-    def __init__(self, data: U8, fmt: MessageFormat, pos: I64) -> None:
-        self._data, self._fmt, self._pos = data, fmt, pos
-        self._rows: npt.NDArray[np.void] | None = None
+    def __init__(self, mapped: MappedFile, fmt: MessageFormat, pos: I64) -> None:
+        self._mapped, self._fmt, self._pos = mapped, fmt, pos
+        self._dtype = fmt.dtype
 
     def __getitem__(self, column: str) -> npt.NDArray[np.generic]:
         if column not in self._fmt.columns:
             raise KeyError(column)
-        if self._rows is None:
-            self._rows = _gather(self._data, self._pos, self._fmt.dtype)
-        return decode_column(self._rows[column], self._fmt.char(column))
+        return self.fetch([column])[0]
+
+    def fetch(self, names: Sequence[str]) -> list[npt.NDArray[np.generic]]:
+        chars = [self._fmt.char(c) for c in names]
+        out = []
+        for ch in chars:
+            dtype, shape = decoded_dtype(ch)
+            out.append(np.empty((self._pos.size, *shape), dtype))
+        for start in range(0, self._pos.size, BLOCK_RECORDS):
+            rows = self._mapped.gather(self._pos[start : start + BLOCK_RECORDS], self._dtype)
+            for column, ch, dest in zip(names, chars, out, strict=True):
+                dest[start : start + rows.size] = decode_column(rows[column], ch)
+        return out
+
+    def fetch_matrix(self, names: Sequence[str]) -> npt.NDArray[np.float64]:
+        chars = [self._fmt.char(c) for c in names]
+        out = np.empty((self._pos.size, len(names)), np.float64)
+        for start in range(0, self._pos.size, BLOCK_RECORDS):
+            rows = self._mapped.gather(self._pos[start : start + BLOCK_RECORDS], self._dtype)
+            for k, (column, ch) in enumerate(zip(names, chars, strict=True)):
+                out[start : start + rows.size, k] = decode_column(rows[column], ch)
+        return out
+
+    def take(self, index: I64) -> _FileColumns:
+        return _FileColumns(self._mapped, self._fmt, self._pos[index])
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._fmt.columns)
@@ -221,21 +270,6 @@ class _LazyColumns(Mapping[str, npt.NDArray[np.generic]]):
         return column in self._fmt.columns
 
 
-def _gather(data: U8, pos: I64, dtype: np.dtype[np.void]) -> npt.NDArray[np.void]:
-    """The records of ``dtype`` starting at each of ``pos``, copied into one array.
-
-    The file is viewed as overlapping records, one starting at every byte, so numpy copies each
-    record whole with a single fancy index.
-    """
-    count = int(data.size) - dtype.itemsize + 1
-    if not pos.size or count <= 0:
-        return np.zeros(0, dtype)
-    # copied as opaque bytes: numpy copies a void item with one memcpy, a structured one field by field
-    records = np.ndarray(shape=(count,), dtype=np.dtype((np.void, dtype.itemsize)), buffer=data,
-                         offset=0, strides=(1,))
-    return records[pos].view(dtype)
-
-
 def _chain_warnings(chain: Chain, data: U8, false_headers: int) -> list[str]:
     gaps = chain.gaps
     if not gaps:
@@ -243,10 +277,6 @@ def _chain_warnings(chain: Chain, data: U8, false_headers: int) -> list[str]:
     notes = []
     tail = gaps[-1] if gaps[-1][1] == data.size else None
     body = gaps[:-1] if tail else gaps
-    zero_bytes = 0
-    for start, end in gaps:
-        if not data[start:end].any():
-            zero_bytes += end - start
     if body:
         total = sum(e - s for s, e in body)
         notes.append(
@@ -254,9 +284,13 @@ def _chain_warnings(chain: Chain, data: U8, false_headers: int) -> list[str]:
         )
     if tail:
         s, e = tail
-        what = "zero bytes" if not data[s:e].any() else "bytes that are not a complete message"
-        notes.append(f"ignored {e - s} trailing {what} at offset {s}")
-    if zero_bytes >= 512 and not (tail and zero_bytes == tail[1] - tail[0]):
+        zeros = _zero_suffix(data, s, e)  # a log cut short is often zero-filled after the cut
+        if zeros < e - s:
+            notes.append(f"ignored {e - s - zeros} trailing bytes that are not a complete message at offset {s}")
+        if zeros:
+            notes.append(f"ignored {zeros} trailing zero bytes at offset {e - zeros}")
+    zero_bytes = sum(_zero_suffix(data, s, e) for s, e in body)
+    if zero_bytes >= 512:
         notes.append(f"{zero_bytes} of the skipped bytes are blocks of zeros")
     mb = max(data.size / 1e6, 1.0)
     if false_headers / mb > 1000:
@@ -264,12 +298,20 @@ def _chain_warnings(chain: Chain, data: U8, false_headers: int) -> list[str]:
     return notes
 
 
+def _zero_suffix(data: U8, start: int, end: int, block: int = 1 << 20) -> int:
+    """How many zero bytes ``data[start:end]`` ends with, scanned from the end a block at a time."""
+    pos = end
+    while pos > start:
+        lo = max(start, pos - block)
+        if data[lo:pos].any():
+            return end - (lo + int(np.flatnonzero(data[lo:pos])[-1]) + 1)
+        pos = lo
+    return end - start
+
+
 def read_dataflash(path: str | Path) -> MessageSet:
     """All messages of a DataFlash binary log. Raises LogFormatError when no message chain is found."""
-    with open(path, "rb") as fh:
-        size = fh.seek(0, 2)
-        if size == 0:
-            raise LogFormatError("empty file")
-        mapped = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
-    data = np.frombuffer(mapped, dtype=np.uint8)
-    return DataFlashLog(data).messages()
+    mapped = MappedFile.open(path)
+    if not mapped.size:
+        raise LogFormatError("empty file")
+    return DataFlashLog(mapped).messages()

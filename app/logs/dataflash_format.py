@@ -54,15 +54,16 @@ class MessageFormat:
     length: int
     position: int
 
-    def field(self, column: str) -> tuple[int, np.dtype[np.generic], str]:
-        """Byte offset in the message (header included), numpy type and format char of a column."""
-        offset = 3
-        for col, ch in zip(self.columns, self.format, strict=True):
-            dtype = np.dtype(FORMAT_CHARS[ch][0])
-            if col == column:
-                return offset, dtype, ch
-            offset += dtype.itemsize
-        raise KeyError(column)
+    @property
+    def dtype(self) -> np.dtype[np.void]:
+        """The whole message, header included, as a packed structured type."""
+        fields = [("_head", "S3")] + [
+            (col, FORMAT_CHARS[ch][0]) for col, ch in zip(self.columns, self.format, strict=True)
+        ]
+        return np.dtype(fields)
+
+    def char(self, column: str) -> str:
+        return self.format[self.columns.index(column)]
 
 
 def _ascii(raw: bytes) -> str | None:
@@ -99,13 +100,25 @@ def fmt_of_fmt() -> MessageFormat:
     )
 
 
+def decoded_dtype(ch: str) -> tuple[np.dtype[np.generic], tuple[int, ...]]:
+    """The numpy type and per-row shape ``decode_column`` gives for a format char."""
+    if FORMAT_CHARS[ch][1] is not None or ch in "fgd":
+        return np.dtype(np.float64), ()
+    if ch in "nNZ":
+        return np.dtype(object), ()
+    if ch == "a":
+        return np.dtype(np.int16), (32,)
+    return np.dtype(np.uint64 if ch == "Q" else np.int64), ()
+
+
 def decode_column(raw: npt.NDArray[np.generic], ch: str) -> npt.NDArray[np.generic]:
     """Raw little-endian values of one column, scaled and typed as pymavlink returns them."""
     divisor = FORMAT_CHARS[ch][1]
     if divisor is not None:
         return raw.astype(np.float64) / divisor
     if ch in "fgd":
-        return raw.astype(np.float64)
+        with np.errstate(invalid="ignore"):  # widening a signalling NaN (corrupt bytes) is no error
+            return raw.astype(np.float64)
     if ch in "nNZ":
         return np.array([_text(v) for v in raw.tolist()], dtype=object)
     if ch == "a":

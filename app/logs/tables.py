@@ -6,13 +6,31 @@ Values are scaled exactly as pymavlink scales them (``c``/``C``/``e``/``E`` divi
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from abc import abstractmethod
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
-TIME_COLUMNS = ("TimeUS", "TimeMS")
+Array = npt.NDArray[np.generic]
+TIME_COLUMNS = {"TimeUS": 1, "TimeMS": 1000}  # column -> microseconds per unit
+
+
+class LazyColumns(Mapping[str, Array]):
+    """Columns decoded on demand from a file, for readers whose tables are too big to decode whole."""
+
+    @abstractmethod
+    def take(self, index: npt.NDArray[np.int64]) -> LazyColumns:
+        """The same columns for the rows at ``index`` only, still undecoded."""
+
+    @abstractmethod
+    def fetch(self, names: Sequence[str]) -> list[Array]:
+        """Several columns decoded together, in one pass over the file."""
+
+    @abstractmethod
+    def fetch_matrix(self, names: Sequence[str]) -> npt.NDArray[np.float64]:
+        """Numeric columns decoded straight into the columns of one (n, k) float64 array."""
 
 
 @dataclass
@@ -31,19 +49,37 @@ class MessageTable:
     def has(self, *names: str) -> bool:
         return all(n in self.columns for n in names)
 
+    def time_column(self) -> tuple[str, int] | None:
+        """The boot-time column and its microseconds per unit; None when messages carry no time."""
+        return next(((c, us) for c, us in TIME_COLUMNS.items() if c in self.columns), None)
+
     def time_us(self) -> npt.NDArray[np.int64] | None:
         """Boot time of each message in microseconds, from TimeUS or TimeMS; None without either."""
-        if "TimeUS" in self.columns:
-            return self.columns["TimeUS"].astype(np.int64)
-        if "TimeMS" in self.columns:
-            return self.columns["TimeMS"].astype(np.int64) * 1000
-        return None
+        found = self.time_column()
+        return None if found is None else self.columns[found[0]].astype(np.int64) * found[1]
+
+    def fetch(self, *names: str) -> list[Array]:
+        if isinstance(self.columns, LazyColumns):
+            return self.columns.fetch(names)
+        return [self.columns[n] for n in names]
+
+    def fetch_matrix(self, *names: str) -> npt.NDArray[np.float64]:
+        if isinstance(self.columns, LazyColumns):
+            return self.columns.fetch_matrix(names)
+        return np.column_stack([np.asarray(self.columns[n], np.float64) for n in names]).reshape(
+            len(self), len(names)
+        )
+
+    def take(self, index: npt.NDArray[np.int64]) -> MessageTable:
+        """The messages at ``index``: a subset, or the same messages in another order."""
+        if isinstance(self.columns, LazyColumns):
+            cols: Mapping[str, Array] = self.columns.take(index)
+        else:
+            cols = {k: v[index] for k, v in self.columns.items()}
+        return MessageTable(self.name, cols, self.order[index], self.units, self.multipliers)
 
     def select(self, mask: npt.NDArray[np.bool_]) -> MessageTable:
-        return MessageTable(
-            self.name, {k: v[mask] for k, v in self.columns.items()}, self.order[mask], self.units,
-            self.multipliers,
-        )
+        return self.take(np.flatnonzero(mask))
 
     @staticmethod
     def concat(name: str, parts: Iterable[MessageTable]) -> MessageTable:

@@ -6,6 +6,7 @@ import numpy as np
 
 from app.logs.chain import walk_chain
 from app.logs.dataflash import find_headers
+from app.logs.mapped import MappedFile
 
 
 def _records(lengths: list[int], fill: int = 0x11) -> bytearray:
@@ -17,8 +18,8 @@ def _records(lengths: list[int], fill: int = 0x11) -> bytearray:
 
 def _walk(buf: bytes) -> tuple[list[int], list[tuple[int, int]]]:
     data = np.frombuffer(bytes(buf), np.uint8)
-    heads = find_headers(data)
-    lengths = data[heads + 2].astype(np.int64)  # these records carry their own length as type byte
+    heads, types = find_headers(MappedFile(data))
+    lengths = types.astype(np.int64)  # these records carry their own length as their type byte
     chain = walk_chain(heads, lengths, data.size)
     return heads[chain.accepted].tolist(), chain.gaps
 
