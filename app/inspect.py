@@ -21,8 +21,8 @@ def inspect_log(path: str | Path) -> dict[str, Any]:
             "instance": a.instance,
             "samples": len(a),
             "rate_hz": round(a.rate_hz, 3),
-            "mean": [round(float(v), 6) for v in np.mean(a.accel_mps2, axis=0)],
-            "std": [round(float(v), 6) for v in np.std(a.accel_mps2, axis=0)],
+            "mean": [round(float(v), 6) for v in a.accel_mps2.mean(axis=0, dtype=np.float64).tolist()],
+            "std": [round(float(v), 6) for v in a.accel_mps2.std(axis=0, dtype=np.float64).tolist()],
         })
     return {
         "file": Path(path).name,

@@ -51,7 +51,7 @@ class _Builder:
             t = self.times(table)
             if t is None:
                 continue
-            values = table.fetch_matrix(*columns) * scale
+            values = np.asarray(table.fetch_matrix(*columns), dtype=np.float64) * scale
             keep = clean(f"{name}.{','.join(columns)}", t, values, self.warnings)
             flat = values[keep] if len(columns) > 1 else values[keep, 0]
             return Series(f"{name}.{','.join(columns)}", (t[keep] - self.start_us) / 1e6, flat, unit,
@@ -140,13 +140,16 @@ def _utc_start(ms: MessageSet, b: _Builder) -> datetime | None:
         return None
     i = int(fixed[0])
     utc = gps_to_utc(int(week[i]), int(tow[i]))
-    return None if utc is None else utc - timedelta(microseconds=int(boot[i]) - b.start_us)
+    try:
+        return None if utc is None else utc - timedelta(microseconds=int(boot[i]) - b.start_us)
+    except OverflowError:  # a corrupt boot time, beyond any date
+        return None
 
 
 def _params(ms: MessageSet) -> dict[str, float]:
     parm = ms.get("PARM")
-    if parm is None or not parm.has("Name", "Value"):
-        return {}
+    if parm is None or not parm.has("Name", "Value") or parm.columns["Value"].dtype == object:
+        return {}  # values that are text come from a corrupt FMT
     return {str(n): float(v) for n, v in zip(parm.columns["Name"], parm.columns["Value"], strict=True)}
 
 

@@ -16,8 +16,8 @@ from app.logs.plausibility import ACCEL_LIMIT_MPS2, clean
 from app.logs.tables import MessageSet, MessageTable
 
 I64 = npt.NDArray[np.int64]
-F64 = npt.NDArray[np.float64]
-Raw = tuple[str, int, I64, F64]  # source, instance, time (us since boot), accel (n, 3) m/s^2
+F32 = npt.NDArray[np.float32]
+Raw = tuple[str, int, I64, F32]  # source, instance, time (us since boot), accel (n, 3) m/s^2
 
 ISB_ACCEL = 0
 ISB_ROW = 32
@@ -46,7 +46,7 @@ def _instanced(table: MessageTable, source: str, time_column: str | None = None)
     t = t_raw.view(np.int64) if t_raw.dtype == np.uint64 else t_raw.astype(np.int64, copy=False)
     if found[1] != 1:
         t *= found[1]
-    xyz = table.fetch_matrix("AccX", "AccY", "AccZ")
+    xyz = table.fetch_matrix("AccX", "AccY", "AccZ", dtype=np.float32)  # logged as float32: exact
     return [
         (source, i, tp, xp)
         for i, tp, xp in zip(instances, np.split(t, bounds), np.split(xyz, bounds), strict=True)
@@ -75,7 +75,14 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
     head, rows = ms.get("ISBH"), ms.get("ISBD")
     if head is None or rows is None:
         return []
-    h = {k: head.columns[k] for k in ("N", "type", "instance", "mul", "smp_cnt", "SampleUS", "smp_rate")}
+    head_columns = ("N", "type", "instance", "mul", "smp_cnt", "SampleUS", "smp_rate")
+    if not head.has(*head_columns) or not rows.has("N", "seqno", "x", "y", "z"):
+        warnings.append("ISBH/ISBD: batch sampler messages lack the columns of a batch; batches ignored")
+        return []
+    h = {k: head.columns[k] for k in head_columns}
+    if any(v.dtype == object for v in h.values()):
+        warnings.append("ISBH: batch headers hold text where numbers belong; batches ignored")
+        return []
     owner = np.searchsorted(head.order, rows.order, side="right") - 1
     matched = owner >= 0
     matched[matched] = rows.columns["N"][matched].astype(np.int64) == h["N"][owner[matched]].astype(np.int64)
@@ -97,17 +104,17 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
             good.setdefault(int(h["instance"][b]), []).append((b, members))
     if dropped:
         warnings.append(f"ISBD: dropped {dropped} incomplete or inconsistent accelerometer batches")
-    samples = rows.fetch("x", "y", "z")
+    samples = [np.asarray(axis, dtype=np.int16) for axis in rows.fetch("x", "y", "z")]
     out: list[Raw] = []
     for inst, batches in sorted(good.items()):
         total = sum(int(h["smp_cnt"][b]) for b, _ in batches)
-        t, xyz = np.empty(total, np.int64), np.empty((total, 3), np.float64)
+        t, xyz = np.empty(total, np.int64), np.empty((total, 3), np.float32)
         at = 0
         for b, members in batches:
             count = int(h["smp_cnt"][b])
+            mul = float(h["mul"][b])
             for k, axis in enumerate(samples):
-                xyz[at : at + count, k] = axis[members].reshape(-1)[:count]
-            xyz[at : at + count] /= float(h["mul"][b])
+                xyz[at : at + count, k] = axis[members].reshape(-1)[:count] / mul
             step_us = 1e6 / float(h["smp_rate"][b])
             t[at : at + count] = int(h["SampleUS"][b]) + np.round(np.arange(count) * step_us).astype(np.int64)
             at += count

@@ -31,6 +31,7 @@ from app.logs.tables import LazyColumns, MessageSet, MessageTable
 
 U8 = npt.NDArray[np.uint8]
 I64 = npt.NDArray[np.int64]
+TEXT_CHARS = "nNZ"
 # message names are identifiers: a byte that cannot start one marks a false FMT header
 _NAME_START = np.zeros(256, np.bool_)
 _NAME_START[[ord(c) for c in "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_"]] = True
@@ -248,13 +249,17 @@ class _FileColumns(LazyColumns):
                 dest[start : start + rows.size] = decode_column(rows[column], ch)
         return out
 
-    def fetch_matrix(self, names: Sequence[str]) -> npt.NDArray[np.float64]:
+    def fetch_matrix(
+        self, names: Sequence[str], dtype: type[np.floating] = np.float64
+    ) -> npt.NDArray[np.floating]:
         chars = [self._fmt.char(c) for c in names]
-        out = np.empty((self._pos.size, len(names)), np.float64)
+        out = np.empty((self._pos.size, len(names)), dtype)
         for start in range(0, self._pos.size, BLOCK_RECORDS):
             rows = self._mapped.gather(self._pos[start : start + BLOCK_RECORDS], self._dtype)
             for k, (column, ch) in enumerate(zip(names, chars, strict=True)):
-                out[start : start + rows.size, k] = decode_column(rows[column], ch)
+                # text is no number: one flipped bit turns a float ('f') of an FMT into text ('n')
+                value = np.nan if ch in TEXT_CHARS else decode_column(rows[column], ch)
+                out[start : start + rows.size, k] = value
         return out
 
     def take(self, index: I64) -> _FileColumns:
@@ -286,7 +291,8 @@ def _chain_warnings(chain: Chain, data: U8, false_headers: int) -> list[str]:
         s, e = tail
         zeros = _zero_suffix(data, s, e)  # a log cut short is often zero-filled after the cut
         if zeros < e - s:
-            notes.append(f"ignored {e - s - zeros} trailing bytes that are not a complete message at offset {s}")
+            what = "bytes that are not a complete message"
+            notes.append(f"ignored {e - s - zeros} trailing {what} at offset {s}")
         if zeros:
             notes.append(f"ignored {zeros} trailing zero bytes at offset {e - zeros}")
     zero_bytes = sum(_zero_suffix(data, s, e) for s, e in body)

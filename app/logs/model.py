@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
+Float32Array = npt.NDArray[np.float32]
 LogFormat = Literal["dataflash-bin", "dataflash-text", "tlog", "ulog"]
 
 
@@ -44,12 +45,17 @@ class Series:
 
 @dataclass(frozen=True)
 class AccelStream:
-    """Accelerometer samples of one sensor, body frame, m/s^2, shape (n, 3)."""
+    """Accelerometer samples of one sensor, body frame, m/s^2, shape (n, 3).
+
+    float32, the precision autopilots log accelerations in: a long high-rate log holds millions of
+    samples, and float64 would double the largest part of a reader's memory for no information.
+    """
 
     source: str
     instance: int
     t_s: FloatArray
-    accel_mps2: FloatArray
+    accel_mps2: Float32Array
+
 
     @property
     def rate_hz(self) -> float:

@@ -7,6 +7,7 @@ import numpy.typing as npt
 
 STANDARD_GRAVITY = 9.80665
 ACCEL_LIMIT_MPS2 = 32 * STANDARD_GRAVITY  # the widest range of accelerometers flown on autopilots
+MAX_END_JUMP_US = 3600 * 10**6  # a first or last sample an hour away from the rest is a corrupt time
 
 
 def increasing(t: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
@@ -14,10 +15,18 @@ def increasing(t: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
 
     A single corrupt timestamp far in the future must not hide every sample after it, so points that
     break the order while their neighbours agree with each other are dropped before the running maximum.
+    The first and the last sample have a neighbour on one side only; they are dropped when they break the
+    order of the next two, or lie further from their neighbour than both ``MAX_END_JUMP_US`` and the
+    span of the samples between them (a flipped high bit would otherwise stretch a log to millennia).
     """
     n = t.size
     keep = np.ones(n, dtype=np.bool_)
-    if n < 2 or bool((t[1:] > t[:-1]).all()):
+    if n >= 3:
+        first, second, third, penult, last = (int(v) for v in (t[0], t[1], t[2], t[-2], t[-1]))
+        far = max(penult - second, MAX_END_JUMP_US)
+        keep[0] = not ((first >= second and second < third) or second - first > far)
+        keep[-1] = not last - penult > far
+    if n < 2 or (keep.all() and bool((t[1:] > t[:-1]).all())):
         return keep
     if n >= 3:
         mid = t[1:-1]
@@ -36,7 +45,7 @@ def increasing(t: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
 def clean(
     label: str,
     t_us: npt.NDArray[np.int64],
-    values: npt.NDArray[np.float64],
+    values: npt.NDArray[np.floating],
     warnings: list[str],
     limit: float | None = None,
 ) -> npt.NDArray[np.bool_]:

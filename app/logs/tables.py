@@ -29,8 +29,10 @@ class LazyColumns(Mapping[str, Array]):
         """Several columns decoded together, in one pass over the file."""
 
     @abstractmethod
-    def fetch_matrix(self, names: Sequence[str]) -> npt.NDArray[np.float64]:
-        """Numeric columns decoded straight into the columns of one (n, k) float64 array."""
+    def fetch_matrix(
+        self, names: Sequence[str], dtype: type[np.floating] = np.float64
+    ) -> npt.NDArray[np.floating]:
+        """Numeric columns decoded straight into the columns of one (n, k) array."""
 
 
 @dataclass
@@ -63,10 +65,10 @@ class MessageTable:
             return self.columns.fetch(names)
         return [self.columns[n] for n in names]
 
-    def fetch_matrix(self, *names: str) -> npt.NDArray[np.float64]:
+    def fetch_matrix(self, *names: str, dtype: type[np.floating] = np.float64) -> npt.NDArray[np.floating]:
         if isinstance(self.columns, LazyColumns):
-            return self.columns.fetch_matrix(names)
-        return np.column_stack([np.asarray(self.columns[n], np.float64) for n in names]).reshape(
+            return self.columns.fetch_matrix(names, dtype)
+        return np.column_stack([np.asarray(self.columns[n], dtype) for n in names]).reshape(
             len(self), len(names)
         )
 

@@ -191,7 +191,8 @@ def _accel(tables: dict[str, _Table], start_us: int, warnings: list[str]) -> lis
             sel = np.flatnonzero(inst == i)
             sel = sel[clean(f"{name}[{i}]", t.t_us[sel], xyz[sel], warnings, ACCEL_LIMIT_MPS2)]
             if sel.size:
-                streams.append(AccelStream(name, int(i), (t.t_us[sel] - start_us) / 1e6, xyz[sel]))
+                t_s = (t.t_us[sel] - start_us) / 1e6
+                streams.append(AccelStream(name, int(i), t_s, xyz[sel].astype(np.float32)))
     return streams
 
 

@@ -99,7 +99,11 @@ def test_accel_streams_equal_pymavlink(pair: tuple[Path, dict[str, list[Any]]]) 
     assert ours.keys() == reference.keys()
     for key, values in reference.items():
         assert ours[key].shape == values.shape, key
-        assert np.array_equal(ours[key], values), key
+        # IMU and ACC are logged as float32, so the float32 streams equal pymavlink's values exactly;
+        # batch samples (int16 / mul) are equal to float32 precision
+        assert np.array_equal(ours[key], values.astype(np.float32)), key
+        if key[0] != "ISBD":
+            assert np.array_equal(ours[key].astype(np.float64), values), key
 
 
 def test_rates_and_identity_of_propcut() -> None:

@@ -117,7 +117,8 @@ def test_accel_matches_pymavlink(
     keep = _in_order(t)
     # vtol.tlog logs the messages of boot time 610.5-610.8 s after those of 612 s: only those are dropped
     assert len(stream) == keep.sum() == len(expected) - _dropped(log, f"{source}[{instance}]")
-    np.testing.assert_array_equal(stream.accel_mps2, xyz[keep])
+    # accelerations are stored as float32: equal to pymavlink's mG * g / 1000 at that precision
+    np.testing.assert_array_equal(stream.accel_mps2, xyz[keep].astype(np.float32))
     ours_dt = np.round(np.diff(stream.t_s) * 1e6)
     # sample spacing is the autopilot's own; only the reboot gap is placed by the tlog clock
     assert np.count_nonzero(ours_dt != np.diff(t[keep])) == EXPECTED[name]["reboots"]
@@ -384,7 +385,7 @@ def test_built_mavlink2_log(tmp_path: Path) -> None:
     assert highres.rate_hz == pytest.approx(50)
     # 32767 mG is beyond 32 g: that sample is dropped, with a warning
     scaled = next(a for a in log.accel if a.source == "SCALED_IMU")
-    assert scaled.accel_mps2[0].tolist() == [0.0, 0.0, -1000 * MG]
+    assert scaled.accel_mps2[0].tolist() == [0.0, 0.0, np.float32(-1000 * MG)]
     assert [(m.name, m.start_s) for m in log.modes] == [("STABILIZE", 0.0), ("LOITER", 0.5)]
     assert log.armed is not None and [(a.start_s, a.end_s) for a in log.armed] == [(0.5, log.duration_s)]
     assert log.throttle is not None and log.throttle.values[0] == 0.55
