@@ -45,7 +45,7 @@ def _instanced(table: MessageTable, source: str, time_column: str | None = None)
     (t_raw,) = table.fetch(found[0])
     t = t_raw.view(np.int64) if t_raw.dtype == np.uint64 else t_raw.astype(np.int64, copy=False)
     if found[1] != 1:
-        t *= found[1]
+        t = t * found[1]  # not in place: a table may hand out its stored column
     xyz = table.fetch_matrix("AccX", "AccY", "AccZ", dtype=np.float32)  # logged as float32: exact
     return [
         (source, i, tp, xp)
