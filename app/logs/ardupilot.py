@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from datetime import datetime, timedelta
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -13,11 +14,12 @@ from app.logs.gps_time import gps_to_utc
 from app.logs.identity import identity_from_text
 from app.logs.model import FlightLog, Interval, LogFormat, ModeInterval, Series
 from app.logs.modes import ardupilot_mode_name
-from app.logs.plausibility import clean, increasing
+from app.logs.plausibility import MAX_GAP_US, clean, increasing
 from app.logs.tables import MessageSet, MessageTable
 
 I64 = npt.NDArray[np.int64]
 F64 = npt.NDArray[np.float64]
+T = TypeVar("T", int, float)
 CLOCKS = ("IMU", "ATT", "CTUN", "BARO", "RCOU", "IMU2", "PM")  # frequent, timestamped messages
 EV_ARMED, EV_DISARMED = 10, 11
 
@@ -67,8 +69,22 @@ def _start_us(ms: MessageSet, accel_t: list[I64]) -> int:
         t = table.time_us() if table is not None and name != "GPS" else None
         if t is not None:
             stamps.append(t)
-    firsts = [int(t[increasing(t)][0]) for t in stamps if t.size]
-    return min(firsts) if firsts else 0
+    firsts = []
+    for t in stamps:
+        keep = increasing(t)
+        if keep.any():
+            firsts.append((int(t[keep][0]), int(keep.sum())))
+    agreeing = _agreeing(firsts, MAX_GAP_US)
+    return min(agreeing) if agreeing else 0
+
+
+def _agreeing(times: list[tuple[T, int]], gap: float) -> list[T]:
+    """Of (time, samples) of several streams, the times within ``gap`` of that of the stream with the
+    most samples. All streams run on one clock: one far off is made of messages with corrupt times."""
+    if not times:
+        return []
+    reference = max(times, key=lambda ts: ts[1])[0]
+    return [t for t, _ in times if abs(t - reference) <= gap]
 
 
 def _modes(ms: MessageSet, b: _Builder, vehicle: str, end_s: float) -> list[ModeInterval]:
@@ -185,7 +201,7 @@ def flight_log(ms: MessageSet, path: str, fmt: LogFormat) -> FlightLog:
         firmware, sysid,
     )
     throttle = b.series(["CTUN"], ["ThO"], "1") or b.series(["CTUN"], ["ThrOut"], "1", scale=1e-3)
-    ends = [float(a.t_s[-1]) for a in accel]
+    ends = [(float(a.t_s[-1]), len(a)) for a in accel]
     velocity = (
         b.series(["XKF1", "NKF1"], ["VN", "VE", "VD"], "m/s", where=("C", 0))
         or b.series(["NKF1", "EKF1"], ["VN", "VE", "VD"], "m/s")
@@ -203,8 +219,8 @@ def flight_log(ms: MessageSet, path: str, fmt: LogFormat) -> FlightLog:
     )
     for s in (log.throttle, log.altitude_m, log.velocity_ned_mps, log.attitude_deg):
         if s is not None and len(s):
-            ends.append(float(s.t_s[-1]))
-    log.duration_s = max(ends, default=0.0)
+            ends.append((float(s.t_s[-1]), len(s)))
+    log.duration_s = max(_agreeing(ends, MAX_GAP_US / 1e6), default=0.0)
     log.modes = _modes(ms, b, identity.vehicle_type or "copter", log.duration_s)
     log.armed = _armed(ms, b, log.duration_s)
     return log

@@ -68,7 +68,6 @@ def walk_chain(
         good &= clean_end | follow
 
     breaks = np.flatnonzero(~simple)  # always holds n - 1
-    far = dict(zip(linked_far.tolist(), target.tolist(), strict=True))
 
     runs: list[tuple[int, int]] = []
     gaps: list[tuple[int, int]] = []
@@ -90,8 +89,11 @@ def walk_chain(
             continue
         runs.append((cur, last))
         covered_to = int(ends[last])
-        follow_on = far.get(last, -1)
-        cur = follow_on if follow_on >= 0 else _resync(good, starts, covered_to)
+        # a record that jumps over a false marker inside it links to a later candidate (``linked_far``,
+        # sorted); looked up per break, never as a table: floods of false markers make millions of them
+        k = int(np.searchsorted(linked_far, last))
+        linked_on = k < linked_far.size and int(linked_far[k]) == last
+        cur = int(target[k]) if linked_on else _resync(good, starts, covered_to)
     if covered_to < size:
         gaps.append((covered_to, size))
 

@@ -117,8 +117,12 @@ def decode_column(raw: npt.NDArray[np.generic], ch: str) -> npt.NDArray[np.gener
     if divisor is not None:
         return raw.astype(np.float64) / divisor
     if ch in "fgd":
-        with np.errstate(invalid="ignore"):  # widening a signalling NaN (corrupt bytes) is no error
-            return raw.astype(np.float64)
+        # corrupt bytes can be signalling NaNs, which raise 'invalid value' in every operation: make
+        # them quiet ones (widening 'f' does so in hardware, 'g' and 'd' need the multiplication)
+        with np.errstate(invalid="ignore"):
+            values = raw.astype(np.float64)
+            values *= 1.0
+        return values
     if ch in "nNZ":
         return np.array([_text(v) for v in raw.tolist()], dtype=object)
     if ch == "a":

@@ -7,28 +7,56 @@ import numpy.typing as npt
 
 STANDARD_GRAVITY = 9.80665
 ACCEL_LIMIT_MPS2 = 32 * STANDARD_GRAVITY  # the widest range of accelerometers flown on autopilots
-MAX_END_JUMP_US = 3600 * 10**6  # a first or last sample an hour away from the rest is a corrupt time
+MAX_GAP_US = 3600 * 10**6  # no stream of a flight log pauses for an hour: samples that far off are corrupt
 
 
 def increasing(t: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
-    """Samples whose time strictly increases, after removing isolated spikes and dips.
+    """Samples whose time strictly increases, after removing corrupt timestamps.
 
-    A single corrupt timestamp far in the future must not hide every sample after it, so points that
-    break the order while their neighbours agree with each other are dropped before the running maximum.
-    The first and the last sample have a neighbour on one side only; they are dropped when they break the
-    order of the next two, or lie further from their neighbour than both ``MAX_END_JUMP_US`` and the
-    span of the samples between them (a flipped high bit would otherwise stretch a log to millennia).
+    A corrupt timestamp (a flipped high bit, say) must neither hide every sample after it nor stretch the
+    log to millennia. So only the largest group of samples whose times lie within ``MAX_GAP_US`` of each
+    other is kept; of those, points that break the order while their neighbours agree with each other are
+    dropped (the first sample, with neighbours on one side only, when it breaks the order of the next
+    two), and the running maximum then drops whatever still runs backwards.
     """
     n = t.size
     keep = np.ones(n, dtype=np.bool_)
-    if n >= 3:
-        first, second, third, penult, last = (int(v) for v in (t[0], t[1], t[2], t[-2], t[-1]))
-        far = max(penult - second, MAX_END_JUMP_US)
-        keep[0] = not ((first >= second and second < third) or second - first > far)
-        keep[-1] = not last - penult > far
-    if n < 2 or (keep.all() and bool((t[1:] > t[:-1]).all())):
+    if n < 2:
         return keep
+    step = np.diff(t)  # wraps for corrupt times 2**63 apart: a negative step, which is checked below
+    ordered = bool((step > 0).all())
+    if ordered and not (step > MAX_GAP_US).any():
+        return keep
+    del step
+    near = _bulk(t, ordered)
+    if ordered:
+        return near
+    index = np.flatnonzero(near)
+    keep[:] = False
+    keep[index] = _in_order(t[index])
+    return keep
+
+
+def _bulk(t: npt.NDArray[np.int64], ordered: bool) -> npt.NDArray[np.bool_]:
+    """The samples of the largest group of times each within ``MAX_GAP_US`` of the next."""
+    s = t if ordered else np.sort(t)
+    step = np.diff(s)
+    jumps = np.flatnonzero((step > MAX_GAP_US) | (step < 0))  # sorted: negative only when it wrapped
+    if not jumps.size:
+        return np.ones(t.size, dtype=np.bool_)
+    firsts = np.concatenate([[0], jumps + 1])
+    lasts = np.concatenate([jumps, [s.size - 1]])
+    k = int(np.argmax(lasts - firsts))
+    lo, hi = int(s[firsts[k]]), int(s[lasts[k]])
+    inside: npt.NDArray[np.bool_] = (t >= lo) & (t <= hi)
+    return inside
+
+
+def _in_order(t: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
+    n = t.size
+    keep = np.ones(n, dtype=np.bool_)
     if n >= 3:
+        keep[0] = not (t[0] >= t[1] and t[1] < t[2])
         mid = t[1:-1]
         before, after = t[:-2], t[2:]
         neighbours_ok = before < after

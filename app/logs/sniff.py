@@ -9,6 +9,7 @@ from app.logs.model import LogFormat
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 DATAFLASH_FMT_HEADER = b"\xa3\x95\x80"
+DATAFLASH_FMT_LENGTH = 89
 SNIFF_BYTES = 64 * 1024
 # tlog records are stamped in microseconds since 1970; accept 2000..2100
 _TLOG_MIN_US, _TLOG_MAX_US = 946_684_800 * 10**6, 4_102_444_800 * 10**6
@@ -19,6 +20,16 @@ _OTHER_FORMATS = [
     (b"BZh", "bzip2 data"), (b"\xfd7zXZ", "xz data"), (b"7z\xbc\xaf", "a 7z archive"),
     (b"\x7fELF", "an executable"), (b"SQLite format 3", "an SQLite database"),
 ]
+
+
+def _fmt_records(head: bytes) -> bool:
+    """Two FMT headers one FMT record apart: DataFlash, even when the start of the file is damaged."""
+    at = head.find(DATAFLASH_FMT_HEADER)
+    while at >= 0:
+        if head.startswith(DATAFLASH_FMT_HEADER, at + DATAFLASH_FMT_LENGTH):
+            return True
+        at = head.find(DATAFLASH_FMT_HEADER, at + 1)
+    return False
 
 
 def _tlog_records(head: bytes) -> int:
@@ -49,7 +60,7 @@ def sniff(path: str) -> LogFormat:
         raise LogFormatError("empty file")
     if head.startswith(ULOG_MAGIC):
         return "ulog"
-    if DATAFLASH_FMT_HEADER in head[:512]:
+    if DATAFLASH_FMT_HEADER in head[:512] or _fmt_records(head):
         return "dataflash-bin"
     text = head.lstrip(b"\xef\xbb\xbf \t\r\n")
     if text.startswith(b"FMT,") or text.startswith(b"FMT ,"):
