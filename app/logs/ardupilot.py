@@ -195,7 +195,8 @@ def flight_log(ms: MessageSet, path: str, fmt: LogFormat) -> FlightLog:
     msg = ms.get("MSG")
     ver = ms.get("VER")
     firmware = str(ver.columns["FWS"][0]) if ver is not None and ver.has("FWS") else None
-    sysid = int(params["SYSID_THISMAV"]) if "SYSID_THISMAV" in params else None
+    sysid_value = params.get("SYSID_THISMAV", float("nan"))
+    sysid = int(sysid_value) if sysid_value.is_integer() and 0 < sysid_value < 256 else None
     identity = identity_from_text(
         [str(m) for m in msg.columns["Message"]] if msg is not None and msg.has("Message") else [],
         firmware, sysid,

@@ -78,7 +78,7 @@ def clean(
     limit: float | None = None,
 ) -> npt.NDArray[np.bool_]:
     """Mask of the samples of one stream that pass; what was dropped is added to ``warnings``."""
-    rows = values.reshape(values.shape[0], -1)
+    rows = values.reshape(values.shape[0], int(np.prod(values.shape[1:], dtype=np.int64)))
     finite = np.asarray(np.isfinite(rows).all(axis=1), dtype=np.bool_)
     in_range = finite.copy()
     if limit is not None:

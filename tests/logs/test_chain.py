@@ -64,3 +64,4 @@ def test_truncated_last_record_is_a_trailing_gap() -> None:
 def test_empty_and_markerless_buffers() -> None:
     assert _walk(b"") == ([], [])
     assert _walk(bytes(100)) == ([], [(0, 100)])
+
