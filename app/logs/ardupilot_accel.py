@@ -28,28 +28,30 @@ def _instanced(table: MessageTable, source: str, time_column: str | None = None)
     found = (time_column, 1) if time_column else table.time_column()
     if found is None or not table.has("AccX", "AccY", "AccZ"):
         return []
-    instances = [0]
-    bounds = np.zeros(0, np.int64)
-    if "I" in table.columns:
-        inst = table.columns["I"]
-        if inst.size and (inst.min() < 0 or inst.max() > 255):
-            return []  # not sensor instance numbers: the table is not what its name says
-        small = inst.astype(np.uint8)
-        present = np.flatnonzero(np.bincount(small))
-        instances = present.tolist() or [0]
-        if present.size > 1:
-            # reorder the messages by instance before decoding, so each stream is one slice
-            order = np.argsort(small, kind="stable")
-            table = table.take(order)
-            bounds = np.searchsorted(small[order], present[1:])
-    (t_raw,) = table.fetch(found[0])
+    with_instance = "I" in table.columns
+    names = [found[0], "I"] if with_instance else [found[0]]
+    # one pass over the file for all columns; the instances are then separated in memory
+    decoded, xyz = table.fetch(names, ("AccX", "AccY", "AccZ"), np.float32)  # logged as float32: exact
+    t_raw = decoded[0]
     t = t_raw.view(np.int64) if t_raw.dtype == np.uint64 else t_raw.astype(np.int64, copy=False)
     if found[1] != 1:
         t = t * found[1]  # not in place: a table may hand out its stored column
-    xyz = table.fetch_matrix("AccX", "AccY", "AccZ", dtype=np.float32)  # logged as float32: exact
+    if not with_instance:
+        return [(source, 0, t, xyz)]
+    inst = decoded[1]
+    if inst.size and (inst.min() < 0 or inst.max() > 255):
+        return []  # not sensor instance numbers: the table is not what its name says
+    small = inst.astype(np.uint8)
+    del decoded, inst
+    present = np.flatnonzero(np.bincount(small))
+    if present.size <= 1:
+        return [(source, int(present[0]) if present.size else 0, t, xyz)]
+    order = np.argsort(small, kind="stable")  # a radix sort on 8-bit keys
+    bounds = np.searchsorted(small[order], present[1:])
+    t, xyz = t[order], xyz[order]
     return [
         (source, i, tp, xp)
-        for i, tp, xp in zip(instances, np.split(t, bounds), np.split(xyz, bounds), strict=True)
+        for i, tp, xp in zip(present.tolist(), np.split(t, bounds), np.split(xyz, bounds), strict=True)
     ]
 
 
@@ -104,7 +106,7 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
             good.setdefault(int(h["instance"][b]), []).append((b, members))
     if dropped:
         warnings.append(f"ISBD: dropped {dropped} incomplete or inconsistent accelerometer batches")
-    samples = [np.asarray(axis, dtype=np.int16) for axis in rows.fetch("x", "y", "z")]
+    samples = [np.asarray(axis, dtype=np.int16) for axis in rows.fetch(("x", "y", "z"))[0]]
     out: list[Raw] = []
     for inst, batches in sorted(good.items()):
         total = sum(int(h["smp_cnt"][b]) for b, _ in batches)

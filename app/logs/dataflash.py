@@ -235,32 +235,28 @@ class _FileColumns(LazyColumns):
     def __getitem__(self, column: str) -> npt.NDArray[np.generic]:
         if column not in self._fmt.columns:
             raise KeyError(column)
-        return self.fetch([column])[0]
+        return self.fetch([column])[0][0]
 
-    def fetch(self, names: Sequence[str]) -> list[npt.NDArray[np.generic]]:
+    def fetch(
+        self, names: Sequence[str], matrix: Sequence[str] = (), dtype: type[np.floating] = np.float64
+    ) -> tuple[list[npt.NDArray[np.generic]], npt.NDArray[np.floating]]:
         chars = [self._fmt.char(c) for c in names]
         out = []
         for ch in chars:
-            dtype, shape = decoded_dtype(ch)
-            out.append(np.empty((self._pos.size, *shape), dtype))
+            kind, shape = decoded_dtype(ch)
+            out.append(np.empty((self._pos.size, *shape), kind))
+        values = np.empty((self._pos.size, len(matrix)), dtype)
+        matrix_chars = [self._fmt.char(c) for c in matrix]
+        dense = self._pos.size >= BLOCK_RECORDS  # a sweep over most of the file: hand its pages back
         for start in range(0, self._pos.size, BLOCK_RECORDS):
-            rows = self._mapped.gather(self._pos[start : start + BLOCK_RECORDS], self._dtype)
+            rows = self._mapped.gather(self._pos[start : start + BLOCK_RECORDS], self._dtype, dense)
+            end = start + rows.size
             for column, ch, dest in zip(names, chars, out, strict=True):
-                dest[start : start + rows.size] = decode_column(rows[column], ch)
-        return out
-
-    def fetch_matrix(
-        self, names: Sequence[str], dtype: type[np.floating] = np.float64
-    ) -> npt.NDArray[np.floating]:
-        chars = [self._fmt.char(c) for c in names]
-        out = np.empty((self._pos.size, len(names)), dtype)
-        for start in range(0, self._pos.size, BLOCK_RECORDS):
-            rows = self._mapped.gather(self._pos[start : start + BLOCK_RECORDS], self._dtype)
-            for k, (column, ch) in enumerate(zip(names, chars, strict=True)):
+                dest[start:end] = decode_column(rows[column], ch)
+            for k, (column, ch) in enumerate(zip(matrix, matrix_chars, strict=True)):
                 # text is no number: one flipped bit turns a float ('f') of an FMT into text ('n')
-                value = np.nan if ch in TEXT_CHARS else decode_column(rows[column], ch)
-                out[start : start + rows.size, k] = value
-        return out
+                values[start:end, k] = np.nan if ch in TEXT_CHARS else decode_column(rows[column], ch)
+        return out, values
 
     def take(self, index: I64) -> _FileColumns:
         return _FileColumns(self._mapped, self._fmt, self._pos[index])

@@ -70,6 +70,18 @@ def _in_order(t: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
     return keep
 
 
+def _in_range(rows: npt.NDArray[np.floating], limit: float | None) -> npt.NDArray[np.bool_]:
+    """Rows whose values are all finite and within ``limit``; two reductions when every row is."""
+    if rows.size:
+        low, high = float(rows.min()), float(rows.max())  # NaN propagates, and inf is beyond any limit
+        if np.isfinite(low) and np.isfinite(high) and (limit is None or max(high, -low) <= limit):
+            return np.ones(rows.shape[0], dtype=np.bool_)
+    finite = np.asarray(np.isfinite(rows).all(axis=1), dtype=np.bool_)
+    if limit is not None:
+        finite &= (np.abs(np.where(finite[:, None], rows, 0.0)) <= limit).all(axis=1)
+    return finite
+
+
 def clean(
     label: str,
     t_us: npt.NDArray[np.int64],
@@ -79,13 +91,12 @@ def clean(
 ) -> npt.NDArray[np.bool_]:
     """Mask of the samples of one stream that pass; what was dropped is added to ``warnings``."""
     rows = values.reshape(values.shape[0], int(np.prod(values.shape[1:], dtype=np.int64)))
-    finite = np.asarray(np.isfinite(rows).all(axis=1), dtype=np.bool_)
-    in_range = finite.copy()
-    if limit is not None:
-        in_range &= (np.abs(np.where(finite[:, None], rows, 0.0)) <= limit).all(axis=1)
-    order_ok = np.zeros(t_us.size, dtype=np.bool_)
-    order_ok[in_range] = increasing(t_us[in_range])
-    if (~in_range).any():
+    in_range = _in_range(rows, limit)
+    if in_range.all():
+        order_ok = increasing(t_us)
+    else:
+        order_ok = np.zeros(t_us.size, dtype=np.bool_)
+        order_ok[in_range] = increasing(t_us[in_range])
         what = "not finite" if limit is None else f"not finite or beyond {limit:.0f}"
         warnings.append(f"{label}: dropped {int((~in_range).sum())} samples {what}")
     backwards = int((in_range & ~order_ok).sum())

@@ -25,14 +25,11 @@ class LazyColumns(Mapping[str, Array]):
         """The same columns for the rows at ``index`` only, still undecoded."""
 
     @abstractmethod
-    def fetch(self, names: Sequence[str]) -> list[Array]:
-        """Several columns decoded together, in one pass over the file."""
-
-    @abstractmethod
-    def fetch_matrix(
-        self, names: Sequence[str], dtype: type[np.floating] = np.float64
-    ) -> npt.NDArray[np.floating]:
-        """Numeric columns decoded straight into the columns of one (n, k) array."""
+    def fetch(
+        self, names: Sequence[str], matrix: Sequence[str] = (), dtype: type[np.floating] = np.float64
+    ) -> tuple[list[Array], npt.NDArray[np.floating]]:
+        """In one pass over the file: ``names`` decoded as they are, and the numeric ``matrix`` columns
+        decoded straight into the columns of one (n, k) array of ``dtype``."""
 
 
 @dataclass
@@ -60,17 +57,20 @@ class MessageTable:
         found = self.time_column()
         return None if found is None else self.columns[found[0]].astype(np.int64) * found[1]
 
-    def fetch(self, *names: str) -> list[Array]:
+    def fetch(
+        self, names: Sequence[str], matrix: Sequence[str] = (), dtype: type[np.floating] = np.float64
+    ) -> tuple[list[Array], npt.NDArray[np.floating]]:
+        """``names`` as they are, and ``matrix`` as one (n, k) array; one pass for lazy tables."""
         if isinstance(self.columns, LazyColumns):
-            return self.columns.fetch(names)
-        return [self.columns[n] for n in names]
+            return self.columns.fetch(names, matrix, dtype)
+        values = np.empty((len(self), len(matrix)), dtype)
+        for k, name in enumerate(matrix):
+            column = self.columns[name]
+            values[:, k] = np.nan if column.dtype == object else column  # a text column is no number
+        return [self.columns[n] for n in names], values
 
     def fetch_matrix(self, *names: str, dtype: type[np.floating] = np.float64) -> npt.NDArray[np.floating]:
-        if isinstance(self.columns, LazyColumns):
-            return self.columns.fetch_matrix(names, dtype)
-        return np.column_stack([np.asarray(self.columns[n], dtype) for n in names]).reshape(
-            len(self), len(names)
-        )
+        return self.fetch((), names, dtype)[1]
 
     def take(self, index: npt.NDArray[np.int64]) -> MessageTable:
         """The messages at ``index``: a subset, or the same messages in another order."""
