@@ -28,31 +28,28 @@ def _instanced(table: MessageTable, source: str, time_column: str | None = None)
     found = (time_column, 1) if time_column else table.time_column()
     if found is None or not table.has("AccX", "AccY", "AccZ"):
         return []
-    with_instance = "I" in table.columns
-    names = [found[0], "I"] if with_instance else [found[0]]
-    # one pass over the file for all columns; the instances are then separated in memory
-    decoded, xyz = table.fetch(names, ("AccX", "AccY", "AccZ"), np.float32)  # logged as float32: exact
-    t_raw = decoded[0]
-    t = t_raw.view(np.int64) if t_raw.dtype == np.uint64 else t_raw.astype(np.int64, copy=False)
-    if found[1] != 1:
-        t = t * found[1]  # not in place: a table may hand out its stored column
-    if not with_instance:
-        return [(source, 0, t, xyz)]
-    inst = decoded[1]
-    if inst.size and (inst.min() < 0 or inst.max() > 255):
-        return []  # not sensor instance numbers: the table is not what its name says
-    small = inst.astype(np.uint8)
-    del decoded, inst
-    present = np.flatnonzero(np.bincount(small))
-    if present.size <= 1:
-        return [(source, int(present[0]) if present.size else 0, t, xyz)]
-    order = np.argsort(small, kind="stable")  # a radix sort on 8-bit keys
-    bounds = np.searchsorted(small[order], present[1:])
-    t, xyz = t[order], xyz[order]
-    return [
-        (source, i, tp, xp)
-        for i, tp, xp in zip(present.tolist(), np.split(t, bounds), np.split(xyz, bounds), strict=True)
-    ]
+    instances = [(0, table)]
+    if "I" in table.columns:
+        (inst,), _ = table.fetch(["I"])
+        if inst.size and (inst.min() < 0 or inst.max() > 255):
+            return []  # not sensor instance numbers: the table is not what its name says
+        small = inst.astype(np.uint8)
+        del inst
+        present = np.flatnonzero(np.bincount(small)).tolist()
+        if len(present) > 1:
+            # one sweep of the file per sensor: each reads its own messages, in file order, and the
+            # pages are handed back behind it
+            instances = [(i, table.take(np.flatnonzero(small == i))) for i in present]
+        elif present:
+            instances = [(present[0], table)]
+    out: list[Raw] = []
+    for i, part in instances:
+        (t_raw,), xyz = part.fetch([found[0]], ("AccX", "AccY", "AccZ"), np.float32)  # float32: exact
+        t = t_raw.view(np.int64) if t_raw.dtype == np.uint64 else t_raw.astype(np.int64, copy=False)
+        if found[1] != 1:
+            t = t * found[1]  # not in place: a table may hand out its stored column
+        out.append((source, i, t, xyz))
+    return out
 
 
 def _numbered(ms: MessageSet, base: str) -> list[Raw]:

@@ -247,9 +247,8 @@ class _FileColumns(LazyColumns):
             out.append(np.empty((self._pos.size, *shape), kind))
         values = np.empty((self._pos.size, len(matrix)), dtype)
         matrix_chars = [self._fmt.char(c) for c in matrix]
-        dense = self._pos.size >= BLOCK_RECORDS  # a sweep over most of the file: hand its pages back
         for start in range(0, self._pos.size, BLOCK_RECORDS):
-            rows = self._mapped.gather(self._pos[start : start + BLOCK_RECORDS], self._dtype, dense)
+            rows = self._mapped.gather(self._pos[start : start + BLOCK_RECORDS], self._dtype)
             end = start + rows.size
             for column, ch, dest in zip(names, chars, out, strict=True):
                 dest[start:end] = decode_column(rows[column], ch)

@@ -51,13 +51,13 @@ class MappedFile:
             yield start, self.data[start:end]
             self.release(start, end)
 
-    def gather(self, pos: I64, dtype: np.dtype[np.void], release: bool = True) -> npt.NDArray[np.void]:
+    def gather(self, pos: I64, dtype: np.dtype[np.void]) -> npt.NDArray[np.void]:
         """The records of ``dtype`` starting at each of ``pos``, copied into one array.
 
         The file is viewed as overlapping records, one starting at every byte, so numpy copies each
         record with one memcpy (as opaque bytes: a structured item would be copied field by field).
-        Without ``release`` the pages stay mapped: right for sparse reads, whose pages the next read
-        may touch again.
+        Even a message read at 10 Hz has a row on most pages of a high-rate log, so every read
+        hands its pages back.
         """
         count = self.size - dtype.itemsize + 1
         out = np.empty(pos.size, np.dtype((np.void, dtype.itemsize)))
@@ -67,6 +67,5 @@ class MappedFile:
         for i in range(0, pos.size, BLOCK_RECORDS):
             block = pos[i : i + BLOCK_RECORDS]
             out[i : i + block.size] = records[block]
-            if release:
-                self.release(int(block.min()), int(block.max()) + dtype.itemsize)
+            self.release(int(block.min()), int(block.max()) + dtype.itemsize)
         return out.view(dtype)
