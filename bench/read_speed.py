@@ -25,11 +25,14 @@ USED = [
 ]
 
 OURS = """
-import json, resource, sys
+import json, resource, sys, time
 from app.logs import read_log
+started = time.perf_counter()
 log = read_log(sys.argv[1])
+read_s = time.perf_counter() - started
 samples = sum(len(a) for a in log.accel)
-print(json.dumps({"samples": samples, "peak_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+print(json.dumps({"samples": samples, "read_s": read_s,
+                  "peak_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
 """
 
 THEIRS = """
@@ -43,7 +46,7 @@ print(json.dumps({"messages": count, "peak_kib": resource.getrusage(resource.RUS
 """
 
 
-def _run(code: str, *args: str) -> tuple[float, dict[str, int]]:
+def _run(code: str, *args: str) -> tuple[float, dict[str, float]]:
     started = time.perf_counter()
     out = subprocess.run(
         [sys.executable, "-c", code, *args], check=True, capture_output=True, text=True, cwd=ROOT
@@ -81,6 +84,8 @@ def main() -> None:
         print(f"| {name} | {t:.3f} | {size_mb / t:.1f} | {peak:.0f} | {peak / size_mb:.2f} |")
     print()
     print(f"speed-up: {t_theirs / t_ours:.1f}x (median of {len(ours)} / {len(theirs)} runs)")
+    read_s = statistics.median(r["read_s"] for _, r in ours)
+    print(f"propwatch in-process read_log alone: {read_s:.3f} s ({size_mb / read_s:.0f} MB/s)")
 
 
 if __name__ == "__main__":
