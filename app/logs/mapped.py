@@ -64,8 +64,14 @@ class MappedFile:
         if not pos.size or count <= 0:
             return out.view(dtype)
         records = np.ndarray(shape=(count,), dtype=out.dtype, buffer=self.data, offset=0, strides=(1,))
-        for i in range(0, pos.size, BLOCK_RECORDS):
-            block = pos[i : i + BLOCK_RECORDS]
-            out[i : i + block.size] = records[block]
+        # blocks of at most BLOCK_RECORDS records within BLOCK_BYTES of the file: a sparse table's rows
+        # lie on most pages of the file, and a block's pages stay mapped until the block is copied
+        cuts = np.flatnonzero(np.diff(pos // BLOCK_BYTES)) + 1
+        if cuts.size > pos.size // 256 + 16:
+            cuts = cuts[:0]  # positions out of file order: blocks by count alone
+        edges = sorted({0, pos.size, *cuts.tolist(), *range(0, pos.size, BLOCK_RECORDS)})
+        for first, last in zip(edges[:-1], edges[1:], strict=True):
+            block = pos[first:last]
+            out[first:last] = records[block]
             self.release(int(block.min()), int(block.max()) + dtype.itemsize)
         return out.view(dtype)
