@@ -8,6 +8,22 @@ from pathlib import Path
 import pytest
 
 REALDATA = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
+# DataFlash binaries of several firmware generations, and the labelled propeller-cut flights
+PARSER_BINARIES = [
+    "parser/2023-07-06_10-12-18.bin",
+    "parser/backend_log_80k.bin",
+    "parser/log171.bin",
+    "parser/pxf_copter_19-10-2014_ALT_HOLD_test1.BIN",
+    "parser/erlebrain_APM_22.BIN",
+]
+PROPCUT_BINARIES = [
+    "propcut/good_prop_hover_1.BIN",
+    "propcut/good_prop_hover_2.BIN",
+    "propcut/5_mm_cut_hover_1.BIN",
+    "propcut/10_mm_cut_hover_1.BIN",
+    "propcut/20_mm_cut_hover_1.BIN",
+    "propcut/25_mm_cut_hover_1.BIN",
+]
 
 
 def realdata_path(relative: str) -> Path:

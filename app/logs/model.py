@@ -25,15 +25,10 @@ def median_rate_hz(t_s: FloatArray) -> float:
     return 1.0 / dt if dt > 0 else 0.0
 
 
-@dataclass(frozen=True)
-class Series:
-    """One or more channels sampled together. ``values`` is (n,) or (n, channels)."""
+class _Sampled:
+    """Rate and length of anything with sample times ``t_s``."""
 
-    name: str
     t_s: FloatArray
-    values: FloatArray
-    unit: str
-    columns: tuple[str, ...] = ()
 
     @property
     def rate_hz(self) -> float:
@@ -44,7 +39,18 @@ class Series:
 
 
 @dataclass(frozen=True)
-class AccelStream:
+class Series(_Sampled):
+    """One or more channels sampled together. ``values`` is (n,) or (n, channels)."""
+
+    name: str
+    t_s: FloatArray
+    values: FloatArray
+    unit: str
+    columns: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class AccelStream(_Sampled):
     """Accelerometer samples of one sensor, body frame, m/s^2, shape (n, 3).
 
     float32, the precision autopilots log accelerations in: a long high-rate log holds millions of
@@ -55,14 +61,6 @@ class AccelStream:
     instance: int
     t_s: FloatArray
     accel_mps2: Float32Array
-
-
-    @property
-    def rate_hz(self) -> float:
-        return median_rate_hz(self.t_s)
-
-    def __len__(self) -> int:
-        return int(self.t_s.size)
 
 
 @dataclass(frozen=True)

@@ -12,21 +12,9 @@ from pymavlink import DFReader
 
 from app.logs import read_log
 from app.logs.dataflash import read_dataflash
-from tests.conftest import realdata_path
+from tests.conftest import PARSER_BINARIES, PROPCUT_BINARIES, realdata_path
 
-BINARIES = [
-    "parser/2023-07-06_10-12-18.bin",
-    "parser/backend_log_80k.bin",
-    "parser/log171.bin",
-    "parser/pxf_copter_19-10-2014_ALT_HOLD_test1.BIN",
-    "parser/erlebrain_APM_22.BIN",
-    "propcut/good_prop_hover_1.BIN",
-    "propcut/good_prop_hover_2.BIN",
-    "propcut/5_mm_cut_hover_1.BIN",
-    "propcut/10_mm_cut_hover_1.BIN",
-    "propcut/20_mm_cut_hover_1.BIN",
-    "propcut/25_mm_cut_hover_1.BIN",
-]
+BINARIES = PARSER_BINARIES + PROPCUT_BINARIES
 # every message the analysis reads, under each firmware generation's name
 USED = [
     "IMU", "IMU2", "IMU3", "ACC", "ACC1", "ACC2", "ACC3", "ISBH", "ISBD", "MODE", "CTUN", "XKF1", "NKF1",

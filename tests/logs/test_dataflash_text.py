@@ -20,17 +20,9 @@ from app.logs import read_log
 from app.logs.dataflash import read_dataflash
 from app.logs.dataflash_text import read_dataflash_text
 from app.logs.tables import MessageSet
-from tests.conftest import realdata_path
+from tests.conftest import PARSER_BINARIES, PROPCUT_BINARIES, realdata_path
 
-BINARIES = [
-    "parser/2023-07-06_10-12-18.bin",
-    "parser/backend_log_80k.bin",
-    "parser/log171.bin",
-    "parser/pxf_copter_19-10-2014_ALT_HOLD_test1.BIN",
-    "parser/erlebrain_APM_22.BIN",
-    "propcut/good_prop_hover_1.BIN",
-    "propcut/25_mm_cut_hover_1.BIN",
-]
+BINARIES = PARSER_BINARIES + [PROPCUT_BINARIES[0], PROPCUT_BINARIES[-1]]
 COMPARED = ["IMU", "CTUN", "MODE", "XKF1", "GPS", "ATT", "RCOU", "VIBE", "PARM", "MSG", "ISBH", "ISBD"]
 DELIM = ", "
 
