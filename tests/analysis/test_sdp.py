@@ -1,0 +1,88 @@
+"""The SDP equations on small hand-computed cases, and their properties."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from app.analysis.sdp import (
+    SdpParams,
+    binary_matrix,
+    grey_matrix,
+    normalize,
+    otsu_threshold,
+    pearson,
+    sdp_points,
+    snowflake,
+)
+
+
+def test_eq6_normalization_by_the_window_or_by_a_given_range() -> None:
+    assert normalize(np.array([2.0, 4.0, 3.0])).tolist() == [0.0, 1.0, 0.5]
+    assert normalize(np.array([0.0, 10.0]), low=0.0, high=5.0).tolist() == [0.0, 1.0]  # clipped
+    assert normalize(np.array([3.0, 3.0])).tolist() == [0.0, 0.0]  # flat window: no span
+
+
+def test_eqs_7_8_points_by_hand() -> None:
+    # unit signal [0, 0.5, 1, 0.25], lag 2: k = 0, 1 -> R = 0, 0.5; offsets 1 * 35, 0.25 * 35
+    radius, phi = sdp_points(np.array([0.0, 0.5, 1.0, 0.25]), SdpParams(arms=6))
+    assert radius.size == phi.size == 2 * 6 * 2
+    assert radius[:2].tolist() == [0.0, 0.5]
+    assert phi[:2].tolist() == [35.0, 8.75]  # arm 0, + sign
+    assert phi[2:4].tolist() == [95.0, 68.75]  # arm 1 at 60 deg
+    assert phi[12:14].tolist() == [-35.0, -8.75]  # arm 0, - sign
+    assert sdp_points(np.array([0.1, 0.2]))[0].size == 0  # shorter than the lag: no dots, no wrap
+
+
+def test_pattern_has_sixfold_mirror_symmetry() -> None:
+    rng = np.random.default_rng(3)
+    params = SdpParams(image_px=64)
+    grey = grey_matrix(*sdp_points(normalize(rng.normal(size=4000)), params), params)
+    center = (params.image_px / 2 - 0.5, params.image_px / 2 - 0.5)
+    rotated = cv2.warpAffine(grey, cv2.getRotationMatrix2D(center, 60.0, 1.0), grey.shape[::-1])
+    inside = np.hypot(*np.mgrid[:64, :64] - 31.5) < 28
+    assert pearson(grey[inside], rotated[inside]) > 0.8
+    mirrored = grey[::-1, :]  # mirror about the horizontal axis: arm 0 with its +/- dots
+    assert pearson(grey, mirrored) > 0.9
+
+
+def test_grey_values_span_0_255_and_dots_land_on_the_arms() -> None:
+    params = SdpParams(image_px=32, oversample=1, dot_px=0)
+    grey = grey_matrix(np.array([1.0]), np.array([0.0]), params)  # one dot at the rim, angle 0
+    assert grey.max() == 255 and grey.sum() == 255
+    row, col = np.unravel_index(np.argmax(grey), grey.shape)
+    assert row == 16 and col == 31
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_otsu_matches_opencv(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    grey = np.clip(np.concatenate([rng.normal(60, 15, 500), rng.normal(180, 25, 300)]), 0, 255)
+    grey = grey.astype(np.uint8).reshape(40, 20)
+    cv_threshold, cv_binary = cv2.threshold(grey, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    # OpenCV sets pixels above its threshold; eq 13 sets those at or above tau
+    assert otsu_threshold(grey) == int(cv_threshold) + 1
+    assert np.array_equal(binary_matrix(grey), cv_binary)
+
+
+def test_otsu_of_two_levels_separates_them() -> None:
+    grey = np.array([[10, 10, 200, 200]], np.uint8)
+    assert 10 < otsu_threshold(grey) <= 200
+    assert binary_matrix(grey).tolist() == [[0, 0, 1, 1]]
+
+
+def test_eq15_pearson_by_hand() -> None:
+    a = np.array([[1, 0], [0, 1]])
+    assert pearson(a, a) == 1.0
+    assert pearson(a, 1 - a) == -1.0
+    assert pearson(np.array([1, 2, 3]), np.array([1, 2, 4])) == pytest.approx(0.9819805, abs=1e-7)
+
+
+def test_identical_signals_give_similarity_one_and_others_less() -> None:
+    rng = np.random.default_rng(5)
+    signal = rng.normal(size=2000)
+    first, again = snowflake(signal), snowflake(signal.copy())
+    assert pearson(first, again) == 1.0
+    other = snowflake(np.sin(np.linspace(0, 40 * np.pi, 2000)))
+    assert pearson(first, other) < 0.9
