@@ -1,0 +1,42 @@
+"""From per-axis similarities to a verdict that says why.
+
+The z axis weighs most: an unbalanced propeller shakes the airframe mostly along the rotor axis
+(paper Section 2, eqs 3-5: the imbalance force is close to e3 for a small tilt angle).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+AxisVerdict = Literal["healthy", "suspect", "fault"]
+FlightVerdict = Literal["healthy", "suspect", "fault", "unknown"]
+AXIS_WEIGHTS = {"x": 0.25, "y": 0.25, "z": 0.5}
+_SEVERITY = {"healthy": 0, "suspect": 1, "fault": 2}
+
+
+@dataclass(frozen=True)
+class AxisScore:
+    similarity: float
+    threshold: float
+    suspect_below: float
+    segments: int
+
+    @property
+    def verdict(self) -> AxisVerdict:
+        if self.similarity < self.threshold:
+            return "fault"
+        if self.similarity < self.suspect_below:
+            return "suspect"
+        return "healthy"
+
+
+def flight_verdict(axes: dict[str, AxisScore]) -> tuple[FlightVerdict, str]:
+    """Weighted severity of the axes (z half, x and y a quarter each): >= 1.5 fault, >= 0.5 suspect."""
+    if not axes:
+        return "unknown", "no axis could be scored"
+    severity = sum(AXIS_WEIGHTS[a] * _SEVERITY[s.verdict] for a, s in axes.items())
+    verdict: FlightVerdict = "fault" if severity >= 1.5 else "suspect" if severity >= 0.5 else "healthy"
+    parts = [f"{a}: {s.similarity:.3f} vs threshold {s.threshold:.3f} ({s.verdict})"
+             for a, s in sorted(axes.items())]
+    return verdict, f"weighted severity {severity:.2f} (z counts double); " + "; ".join(parts)

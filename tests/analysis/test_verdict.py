@@ -1,0 +1,30 @@
+"""Axis and flight verdicts from similarities and thresholds."""
+
+from __future__ import annotations
+
+from app.analysis.verdict import AxisScore, flight_verdict
+
+
+def _axis(similarity: float) -> AxisScore:
+    return AxisScore(similarity, threshold=0.5, suspect_below=0.6, segments=4)
+
+
+def test_axis_bands() -> None:
+    assert _axis(0.49).verdict == "fault"
+    assert _axis(0.5).verdict == "suspect"
+    assert _axis(0.6).verdict == "healthy"
+
+
+def test_z_weighs_twice_as_much_as_x_or_y() -> None:
+    healthy, fault = _axis(0.9), _axis(0.1)
+    assert flight_verdict({"x": healthy, "y": healthy, "z": fault})[0] == "suspect"
+    suspect = _axis(0.55)
+    assert flight_verdict({"x": suspect, "y": healthy, "z": healthy})[0] == "healthy"
+    assert flight_verdict({"x": healthy, "y": healthy, "z": suspect})[0] == "suspect"
+    assert flight_verdict({"x": fault, "y": healthy, "z": fault})[0] == "fault"
+    verdict, reason = flight_verdict({"x": healthy, "y": healthy, "z": healthy})
+    assert verdict == "healthy" and "z: 0.900 vs threshold 0.500 (healthy)" in reason
+
+
+def test_nothing_scored_is_unknown() -> None:
+    assert flight_verdict({})[0] == "unknown"
