@@ -13,9 +13,10 @@ from app.logs.ardupilot_accel import accel_streams, raw_accel
 from app.logs.gps_time import gps_to_utc
 from app.logs.identity import identity_from_text
 from app.logs.model import FlightLog, Interval, LogFormat, ModeInterval, Series
-from app.logs.modes import ardupilot_mode_name
+from app.logs.modes import ardupilot_mode_name, ardupilot_mode_number
 from app.logs.plausibility import MAX_GAP_US, clean, increasing
 from app.logs.tables import MessageSet, MessageTable
+from app.logs.timeline import seconds_since, state_runs
 
 I64 = npt.NDArray[np.int64]
 F64 = npt.NDArray[np.float64]
@@ -32,10 +33,13 @@ class _Builder:
 
     def times(self, table: MessageTable) -> I64 | None:
         if table.name == "GPS" and table.has("Week", "T"):  # 3.x: TimeMS is GPS time of week
-            return table.columns["T"].astype(np.int64) * 1000
+            boot_ms = table.ints("T")
+            return None if boot_ms is None else boot_ms * 1000
         t = table.time_us()
         return t if t is not None else self.ms.time_at_order(table.order, CLOCKS)
 
+    def seconds(self, t_us: I64) -> F64:
+        return seconds_since(t_us, self.start_us)
 
     def series(
         self, names: Sequence[str], columns: Sequence[str], unit: str, scale: float = 1.0,
@@ -47,7 +51,10 @@ class _Builder:
             if table is None or not table.has(*columns):
                 continue
             if where is not None and where[0] in table.columns:
-                table = table.select(table.columns[where[0]].astype(np.int64) == where[1])
+                keys = table.ints(where[0])
+                if keys is None:
+                    continue
+                table = table.select(keys == where[1])
             if not len(table):
                 continue
             t = self.times(table)
@@ -56,8 +63,7 @@ class _Builder:
             values = np.asarray(table.fetch_matrix(*columns), dtype=np.float64) * scale
             keep = clean(f"{name}.{','.join(columns)}", t, values, self.warnings)
             flat = values[keep] if len(columns) > 1 else values[keep, 0]
-            return Series(f"{name}.{','.join(columns)}", (t[keep] - self.start_us) / 1e6, flat, unit,
-                          tuple(columns))
+            return Series(f"{name}.{','.join(columns)}", self.seconds(t[keep]), flat, unit, tuple(columns))
         return None
 
 
@@ -93,19 +99,22 @@ def _modes(ms: MessageSet, b: _Builder, vehicle: str, end_s: float) -> list[Mode
         b.warnings.append("no MODE messages: flight modes unknown")
         return []
     t = b.times(table)
-    number_col = "ModeNum" if "ModeNum" in table.columns else "Mode"
-    if t is None or number_col not in table.columns:
+    column = "ModeNum" if "ModeNum" in table.columns else "Mode"
+    if t is None or column not in table.columns:
         return []
-    numbers = table.columns[number_col].astype(np.int64)
-    starts = (t - b.start_us) / 1e6
-    out: list[ModeInterval] = []
-    for s, n in zip(starts.tolist(), numbers.tolist(), strict=True):
-        if out and out[-1].number == n:
-            continue  # ArduPilot logs MODE again on re-entry and at log start
-        if out:
-            out[-1] = ModeInterval(out[-1].start_s, s, out[-1].number, out[-1].name)
-        out.append(ModeInterval(s, max(end_s, s), n, ardupilot_mode_name(n, vehicle)))
-    return out
+    numbers = table.ints(column)
+    if numbers is not None:
+        names = [ardupilot_mode_name(n, vehicle) for n in numbers.tolist()]
+    elif table.columns[column].dtype == object:  # text logs of Mission Planner name the mode ("Loiter")
+        texts = [str(v).strip() for v in table.columns[column].tolist()]
+        numbers = np.array([ardupilot_mode_number(text, vehicle) for text in texts], np.int64)
+        names = [ardupilot_mode_name(n, vehicle) if n >= 0 else text.upper()
+                 for n, text in zip(numbers.tolist(), texts, strict=True)]
+    else:
+        b.warnings.append(f"MODE.{column} holds no mode numbers: flight modes unknown")
+        return []
+    # ArduPilot logs MODE again on re-entry and at log start: runs of one number are one interval
+    return [ModeInterval(s, e, n, names[i]) for s, e, n, i in state_runs(b.seconds(t), numbers, end_s)]
 
 
 def _armed(ms: MessageSet, b: _Builder, end_s: float) -> list[Interval] | None:
@@ -114,31 +123,24 @@ def _armed(ms: MessageSet, b: _Builder, end_s: float) -> list[Interval] | None:
     times: list[I64] = []
     states: list[npt.NDArray[np.bool_]] = []
     arm, ev = ms.get("ARM"), ms.get("EV")
-    if arm is not None and arm.has("ArmState") and (t := b.times(arm)) is not None:
+    arm_state = arm.ints("ArmState") if arm is not None else None
+    if arm is not None and arm_state is not None and (t := b.times(arm)) is not None:
         times.append(t)
-        states.append(arm.columns["ArmState"].astype(np.int64) != 0)
-    if ev is not None and ev.has("Id"):
-        ev = ev.select(np.isin(ev.columns["Id"].astype(np.int64), (EV_ARMED, EV_DISARMED)))
+        states.append(arm_state != 0)
+    if ev is not None and (ids := ev.ints("Id")) is not None:
+        arming = np.isin(ids, (EV_ARMED, EV_DISARMED))
+        ev, ids = ev.select(arming), ids[arming]
         if (t := b.times(ev)) is not None:
             times.append(t)
-            states.append(ev.columns["Id"].astype(np.int64) == EV_ARMED)
+            states.append(ids == EV_ARMED)
     if not times or not sum(t.size for t in times):
         return None
     t_all = np.concatenate(times)
     order = np.argsort(t_all, kind="stable")
-    at_s = ((t_all[order] - b.start_us) / 1e6).tolist()
-    on_all = np.concatenate(states)[order].tolist()
-    out: list[Interval] = []
-    since: float | None = None if on_all[0] else 0.0
-    for s, on in zip(at_s, on_all, strict=True):
-        if on and since is None:
-            since = s
-        elif not on and since is not None:
-            out.append(Interval(since, s))
-            since = None
-    if since is not None:
-        out.append(Interval(since, end_s))
-    return out
+    at_s, armed = b.seconds(t_all[order]), np.concatenate(states)[order].astype(np.int64)
+    if not armed[0]:
+        at_s, armed = np.concatenate([[0.0], at_s]), np.concatenate([[1], armed])
+    return [Interval(s, e) for s, e, on, _ in state_runs(at_s, armed, end_s) if on]
 
 
 def _utc_start(ms: MessageSet, b: _Builder) -> datetime | None:
@@ -146,12 +148,14 @@ def _utc_start(ms: MessageSet, b: _Builder) -> datetime | None:
     if gps is None:
         return None
     if gps.has("GWk", "GMS", "TimeUS"):
-        week, tow, boot = gps.columns["GWk"], gps.columns["GMS"], gps.columns["TimeUS"].astype(np.int64)
+        week, tow, boot = gps.ints("GWk"), gps.ints("GMS"), gps.ints("TimeUS")
     elif gps.has("Week", "TimeMS", "T"):  # 3.x: TimeMS is GPS time of week, T the boot time in ms
-        week, tow, boot = gps.columns["Week"], gps.columns["TimeMS"], gps.columns["T"].astype(np.int64) * 1000
+        week, tow, boot = gps.ints("Week"), gps.ints("TimeMS"), b.times(gps)
     else:
         return None
-    fixed = np.flatnonzero(week.astype(np.int64) > 0)
+    if week is None or tow is None or boot is None:
+        return None  # a corrupt FMT made a column text
+    fixed = np.flatnonzero(week > 0)
     if not fixed.size:
         return None
     i = int(fixed[0])
@@ -164,9 +168,12 @@ def _utc_start(ms: MessageSet, b: _Builder) -> datetime | None:
 
 def _params(ms: MessageSet) -> dict[str, float]:
     parm = ms.get("PARM")
-    if parm is None or not parm.has("Name", "Value") or parm.columns["Value"].dtype == object:
-        return {}  # values that are text come from a corrupt FMT
-    return {str(n): float(v) for n, v in zip(parm.columns["Name"], parm.columns["Value"], strict=True)}
+    if parm is None or not parm.has("Name", "Value"):
+        return {}
+    values = parm.columns["Value"]
+    if values.dtype.kind not in "iuf" or values.ndim != 1:
+        return {}  # values that are text or arrays come from a corrupt FMT
+    return {str(n): float(v) for n, v in zip(parm.columns["Name"], values, strict=True)}
 
 
 def _vibration(ms: MessageSet, b: _Builder) -> list[Series]:
@@ -176,8 +183,9 @@ def _vibration(ms: MessageSet, b: _Builder) -> list[Series]:
     if "IMU" not in vibe.columns:
         found = b.series(["VIBE"], ["VibeX", "VibeY", "VibeZ"], "m/s/s")
         return [found] if found else []
+    imus = vibe.ints("IMU")
     out = []
-    for inst in np.unique(vibe.columns["IMU"].astype(np.int64)).tolist():
+    for inst in np.unique(imus if imus is not None else []).tolist():
         s = b.series(["VIBE"], ["VibeX", "VibeY", "VibeZ", "Clip"], "m/s/s", where=("IMU", inst))
         if s is not None:
             out.append(Series(f"VIBE[{inst}]", s.t_s, s.values, s.unit, s.columns))

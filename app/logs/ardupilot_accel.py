@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from app.logs.model import AccelStream
 from app.logs.plausibility import ACCEL_LIMIT_MPS2, clean
-from app.logs.tables import MessageSet, MessageTable
+from app.logs.tables import MessageSet, MessageTable, as_int64
 
 I64 = npt.NDArray[np.int64]
 F32 = npt.NDArray[np.float32]
@@ -30,8 +30,10 @@ def _instanced(table: MessageTable, source: str, time_column: str | None = None)
         return []
     instances = [(0, table)]
     if "I" in table.columns:
-        (inst,), _ = table.fetch(["I"])
-        if inst.size and (inst.min() < 0 or inst.max() > 255):
+        (column,), _ = table.fetch(["I"])
+        inst = as_int64(column)
+        del column
+        if inst is None or (inst.size and (inst.min() < 0 or inst.max() > 255)):
             return []  # not sensor instance numbers: the table is not what its name says
         small = inst.astype(np.uint8)
         del inst
@@ -45,7 +47,9 @@ def _instanced(table: MessageTable, source: str, time_column: str | None = None)
     out: list[Raw] = []
     for i, part in instances:
         (t_raw,), xyz = part.fetch([found[0]], ("AccX", "AccY", "AccZ"), np.float32)  # float32: exact
-        t = t_raw.view(np.int64) if t_raw.dtype == np.uint64 else t_raw.astype(np.int64, copy=False)
+        t = as_int64(t_raw)
+        if t is None:
+            return []  # no times: a corrupt FMT made the time column text
         if found[1] != 1:
             t = t * found[1]  # not in place: a table may hand out its stored column
         out.append((source, i, t, xyz))
@@ -78,21 +82,29 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
     if not head.has(*head_columns) or not rows.has("N", "seqno", "x", "y", "z"):
         warnings.append("ISBH/ISBD: batch sampler messages lack the columns of a batch; batches ignored")
         return []
-    h = {k: head.columns[k] for k in head_columns}
-    if any(v.dtype == object for v in h.values()):
-        warnings.append("ISBH: batch headers hold text where numbers belong; batches ignored")
+    found = {k: head.ints(k) for k in head_columns[:-1]}
+    row_n, seq = rows.ints("N"), rows.ints("seqno")
+    rates = head.columns["smp_rate"]
+    samples: list[npt.NDArray[np.int16]] = []
+    for axis in rows.fetch(("x", "y", "z"))[0]:
+        if axis.dtype != np.int16 or axis.shape[1:] != (ISB_ROW,):
+            break  # not rows of 32 samples ('a'): a corrupt FMT
+        samples.append(np.asarray(axis, dtype=np.int16))
+    h = {k: v for k, v in found.items() if v is not None}
+    if (len(h) < len(found) or len(samples) < 3 or row_n is None or seq is None
+            or rates.dtype.kind not in "iuf" or rates.ndim != 1):
+        warnings.append("ISBH/ISBD: batch messages hold text or NaN where numbers belong; batches ignored")
         return []
     owner = np.searchsorted(head.order, rows.order, side="right") - 1
     matched = owner >= 0
-    matched[matched] = rows.columns["N"][matched].astype(np.int64) == h["N"][owner[matched]].astype(np.int64)
+    matched[matched] = row_n[matched] == h["N"][owner[matched]]
     member_rows = np.flatnonzero(matched)
     member_owner = owner[matched]  # non-decreasing: rows follow their header in the file
-    seq = rows.columns["seqno"].astype(np.int64)
     good: dict[int, list[tuple[int, I64]]] = {}
     dropped = 0
     for b in np.flatnonzero(h["type"] == ISB_ACCEL).tolist():
         members = member_rows[np.searchsorted(member_owner, b) : np.searchsorted(member_owner, b, "right")]
-        count, rate = int(h["smp_cnt"][b]), float(h["smp_rate"][b])
+        count, rate = int(h["smp_cnt"][b]), float(rates[b])
         need = -(-count // ISB_ROW)
         if (
             count <= 0 or float(h["mul"][b]) <= 0 or not 0 < rate < 1e5 or members.size != need
@@ -103,7 +115,6 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
             good.setdefault(int(h["instance"][b]), []).append((b, members))
     if dropped:
         warnings.append(f"ISBD: dropped {dropped} incomplete or inconsistent accelerometer batches")
-    samples = [np.asarray(axis, dtype=np.int16) for axis in rows.fetch(("x", "y", "z"))[0]]
     out: list[Raw] = []
     for inst, batches in sorted(good.items()):
         total = sum(int(h["smp_cnt"][b]) for b, _ in batches)
@@ -114,7 +125,7 @@ def batch_accel(ms: MessageSet, warnings: list[str]) -> list[Raw]:
             mul = float(h["mul"][b])
             for k, axis in enumerate(samples):
                 xyz[at : at + count, k] = axis[members].reshape(-1)[:count] / mul
-            step_us = 1e6 / float(h["smp_rate"][b])
+            step_us = 1e6 / float(rates[b])
             t[at : at + count] = int(h["SampleUS"][b]) + np.round(np.arange(count) * step_us).astype(np.int64)
             at += count
         out.append(("ISBD", inst, t, xyz))

@@ -31,7 +31,7 @@ from app.logs.tables import LazyColumns, MessageSet, MessageTable
 
 U8 = npt.NDArray[np.uint8]
 I64 = npt.NDArray[np.int64]
-TEXT_CHARS = "nNZ"
+NOT_NUMBER_CHARS = "nNZa"  # text, and ``a`` arrays of 32 values, which fill no one matrix column
 # message names are identifiers: a byte that cannot start one marks a false FMT header
 _NAME_START = np.zeros(256, np.bool_)
 _NAME_START[[ord(c) for c in "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_"]] = True
@@ -193,7 +193,7 @@ class _LazyTables(Mapping[str, MessageTable]):
             units: dict[int, tuple[str, str]] = {}
             labels: dict[str, str] = {}
             mults: dict[str, float] = {}
-            # corrupt definitions can drop these columns or make them text; ids are characters
+            # corrupt definitions can drop these columns or make them text or floats; ids are characters
             if (fmtu := self._unit_table("FMTU", ["FmtType"], ["UnitIds", "MultIds"])) is not None:
                 for t, u, m in zip(*(fmtu.columns[c].tolist() for c in ("FmtType", "UnitIds", "MultIds")),
                                    strict=True):
@@ -202,19 +202,21 @@ class _LazyTables(Mapping[str, MessageTable]):
                 labels = {chr(int(i)): str(v) for i, v in zip(unit.columns["Id"].tolist(),
                                                              unit.columns["Label"].tolist(), strict=True)
                           if 0 <= int(i) < 0x110000}
-            if (mult := self._unit_table("MULT", ["Id", "Mult"], [])) is not None:
+            mult = self._unit_table("MULT", ["Id"], ["Mult"])
+            factor = mult.columns["Mult"] if mult is not None else None
+            if mult is not None and factor is not None and factor.dtype.kind in "iuf" and factor.ndim == 1:
                 mults = {chr(int(i)): float(v) for i, v in zip(mult.columns["Id"].tolist(),
                                                               mult.columns["Mult"].tolist(), strict=True)
                          if 0 <= int(i) < 0x110000}
             self._units = (units, labels, mults)
         return self._units
 
-    def _unit_table(self, name: str, numbers: Sequence[str], texts: Sequence[str]) -> MessageTable | None:
-        """FMTU, UNIT or MULT if present with its columns, and numbers where numbers belong."""
+    def _unit_table(self, name: str, numbers: Sequence[str], others: Sequence[str]) -> MessageTable | None:
+        """FMTU, UNIT or MULT if present with its columns, and integers where integers belong."""
         if name not in self._names:
             return None
         table = self._log.decode(name, {}, {}, {})
-        ok = table.has(*numbers, *texts) and all(table.columns[c].dtype != object for c in numbers)
+        ok = table.has(*numbers, *others) and all(table.ints(c) is not None for c in numbers)
         return table if ok else None
 
     def __iter__(self) -> Iterator[str]:
@@ -253,8 +255,8 @@ class _FileColumns(LazyColumns):
             for column, ch, dest in zip(names, chars, out, strict=True):
                 dest[start:end] = decode_column(rows[column], ch)
             for k, (column, ch) in enumerate(zip(matrix, matrix_chars, strict=True)):
-                # text is no number: one flipped bit turns a float ('f') of an FMT into text ('n')
-                values[start:end, k] = np.nan if ch in TEXT_CHARS else decode_column(rows[column], ch)
+                # one flipped bit turns a float ('f') of an FMT into text ('n'), a string ('Z') into an array
+                values[start:end, k] = np.nan if ch in NOT_NUMBER_CHARS else decode_column(rows[column], ch)
         return out, values
 
     def take(self, index: I64) -> _FileColumns:

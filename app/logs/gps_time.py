@@ -5,6 +5,7 @@ from __future__ import annotations
 from datetime import UTC, datetime, timedelta
 
 GPS_EPOCH = datetime(1980, 1, 6, tzinfo=UTC)
+_MAX_WEEK = 10_000  # the year 2171: a later week is a corrupt one, and far later ones leave the calendar
 # (first UTC day it applies, GPS - UTC seconds); leap seconds since GPS week numbering began in 1980
 _LEAPS = [
     (datetime(2017, 1, 1, tzinfo=UTC), 18), (datetime(2015, 7, 1, tzinfo=UTC), 17),
@@ -14,8 +15,9 @@ _LEAPS = [
 
 
 def gps_to_utc(week: int, time_of_week_ms: int) -> datetime | None:
-    """UTC time of a GPS week/time-of-week; None when the receiver had no fix on time (week 0)."""
-    if week <= 0 or not 0 <= time_of_week_ms < 7 * 86400 * 1000:
+    """UTC time of a GPS week/time-of-week; None when the receiver had no fix on time (week 0) or the
+    week is corrupt."""
+    if not 0 < week < _MAX_WEEK or not 0 <= time_of_week_ms < 7 * 86400 * 1000:
         return None
     gps = GPS_EPOCH + timedelta(weeks=week, milliseconds=time_of_week_ms)
     leap = next((s for start, s in _LEAPS if gps >= start), 13)

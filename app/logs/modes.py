@@ -41,5 +41,13 @@ def ardupilot_mode_name(number: int, vehicle: str = "copter") -> str:
     return _BY_VEHICLE.get(vehicle, ARDUCOPTER_MODES).get(number, f"MODE{number}")
 
 
+def ardupilot_mode_number(name: str, vehicle: str = "copter") -> int:
+    """The number of a mode named as ``ardupilot_mode_name`` names it or as Mission Planner writes it in
+    text logs ("AltHold", "Loiter"); -1 for a name the vehicle has no mode of."""
+    key = name.upper().replace("_", "").replace(" ", "")
+    modes = _BY_VEHICLE.get(vehicle, ARDUCOPTER_MODES)
+    return next((n for n, mode in modes.items() if mode.replace("_", "") == key), -1)
+
+
 def px4_mode_name(nav_state: int) -> str:
     return PX4_NAV_STATES.get(nav_state, f"NAV_STATE{nav_state}")

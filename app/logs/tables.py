@@ -17,6 +17,22 @@ Array = npt.NDArray[np.generic]
 TIME_COLUMNS = {"TimeUS": 1, "TimeMS": 1000}  # column -> microseconds per unit
 
 
+def as_int64(column: Array) -> npt.NDArray[np.int64] | None:
+    """An integer column as int64; None when it holds no integers.
+
+    A corrupt or crafted FMT can declare any column as text, floats (NaN and inf included) or an ``a``
+    array, and casting those would raise or warn; the column is then as good as absent.
+    """
+    if column.ndim != 1:
+        return None
+    if column.dtype.kind in "iu":
+        # uint64 (Q) is viewed, not copied: a corrupt value beyond int64 wraps, and time checks drop it
+        return column.view(np.int64) if column.dtype == np.uint64 else column.astype(np.int64, copy=False)
+    if column.dtype.kind == "f" and bool((np.abs(column) < 2.0**63).all()):  # False for NaN
+        return column.astype(np.int64)
+    return None
+
+
 class LazyColumns(Mapping[str, Array]):
     """Columns decoded on demand from a file, for readers whose tables are too big to decode whole."""
 
@@ -52,10 +68,15 @@ class MessageTable:
         """The boot-time column and its microseconds per unit; None when messages carry no time."""
         return next(((c, us) for c, us in TIME_COLUMNS.items() if c in self.columns), None)
 
+    def ints(self, name: str) -> npt.NDArray[np.int64] | None:
+        """Column ``name`` as int64; None when it is absent or holds no integers (see ``as_int64``)."""
+        return as_int64(self.columns[name]) if name in self.columns else None
+
     def time_us(self) -> npt.NDArray[np.int64] | None:
         """Boot time of each message in microseconds, from TimeUS or TimeMS; None without either."""
         found = self.time_column()
-        return None if found is None else self.columns[found[0]].astype(np.int64) * found[1]
+        t = None if found is None else self.ints(found[0])
+        return None if t is None or found is None else t * found[1]
 
     def fetch(
         self, names: Sequence[str], matrix: Sequence[str] = (), dtype: type[np.floating] = np.float64
@@ -66,7 +87,8 @@ class MessageTable:
         values = np.empty((len(self), len(matrix)), dtype)
         for k, name in enumerate(matrix):
             column = self.columns[name]
-            values[:, k] = np.nan if column.dtype == object else column  # a text column is no number
+            # a text or array column is no number
+            values[:, k] = np.nan if column.dtype == object or column.ndim != 1 else column
         return [self.columns[n] for n in names], values
 
     def fetch_matrix(self, *names: str, dtype: type[np.floating] = np.float64) -> npt.NDArray[np.floating]:

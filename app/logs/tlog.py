@@ -25,6 +25,7 @@ from app.logs.mavlink_frames import Columns, Frames, IntArray, decode, scan_fram
 from app.logs.model import AccelStream, FlightLog, FloatArray, Identity, Interval, ModeInterval, Series
 from app.logs.modes import ardupilot_mode_name
 from app.logs.plausibility import ACCEL_LIMIT_MPS2, STANDARD_GRAVITY, clean
+from app.logs.timeline import seconds_since, state_runs
 
 _MG_TO_MPS2 = STANDARD_GRAVITY / 1000.0
 _MAX_BOOT_US = 10**14  # ~3 years: a larger "time since boot" is a UNIX time
@@ -191,7 +192,7 @@ def _accel(tables: dict[str, _Table], start_us: int, warnings: list[str]) -> lis
             sel = np.flatnonzero(inst == i)
             sel = sel[clean(f"{name}[{i}]", t.t_us[sel], xyz[sel], warnings, ACCEL_LIMIT_MPS2)]
             if sel.size:
-                t_s = (t.t_us[sel] - start_us) / 1e6
+                t_s = seconds_since(t.t_us[sel], start_us)
                 streams.append(AccelStream(name, int(i), t_s, xyz[sel].astype(np.float32)))
     return streams
 
@@ -204,7 +205,9 @@ def _series(
         return None
     sel = np.flatnonzero(where) if where is not None else np.arange(t.t_us.size)
     sel = sel[clean(name, t.t_us[sel], values[sel], warnings)]
-    return Series(name, (t.t_us[sel] - start_us) / 1e6, values[sel], unit, columns) if sel.size else None
+    if not sel.size:
+        return None
+    return Series(name, seconds_since(t.t_us[sel], start_us), values[sel], unit, columns)
 
 
 def _telemetry(log: FlightLog, tables: dict[str, _Table], warnings: list[str]) -> None:
@@ -248,18 +251,14 @@ def _modes(
     hb: _Table, identity: Identity, start_us: int, end_s: float, warnings: list[str]
 ) -> tuple[list[ModeInterval], list[Interval]]:
     keep = clean("HEARTBEAT", hb.t_us, hb.f64("custom_mode"), warnings)
-    t = (hb.t_us[keep] - start_us) / 1e6
+    t = seconds_since(hb.t_us[keep], start_us)
     number = hb.cols["custom_mode"].astype(np.int64)[keep]
-    change = np.flatnonzero(np.diff(number, prepend=-1) != 0).tolist()
-    ends = [*t[change[1:]].tolist(), end_s]
     vehicle = identity.vehicle_type or "copter"
-    modes = [ModeInterval(float(t[i]), e, int(number[i]), ardupilot_mode_name(int(number[i]), vehicle)
-                          if identity.autopilot == "ardupilot" else f"MODE{number[i]}")
-             for i, e in zip(change, ends, strict=True)]
+    modes = [ModeInterval(s, e, n, ardupilot_mode_name(n, vehicle)
+                          if identity.autopilot == "ardupilot" else f"MODE{n}")
+             for s, e, n, _ in state_runs(t, number, end_s)]
     armed = (hb.cols["base_mode"].astype(np.int64)[keep] & _SAFETY_ARMED) != 0
-    edge = np.diff(armed.astype(np.int8), prepend=0)
-    rise, fall = t[edge == 1].tolist(), [*t[edge == -1].tolist(), end_s]
-    return modes, [Interval(a, b) for a, b in zip(rise, fall[: len(rise)], strict=True)]
+    return modes, [Interval(s, e) for s, e, on, _ in state_runs(t, armed.astype(np.int64), end_s) if on]
 
 
 def _text(raw: bytes) -> str:

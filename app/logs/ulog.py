@@ -21,6 +21,7 @@ from app.errors import LogFormatError
 from app.logs.model import AccelStream, FlightLog, FloatArray, Identity, Interval, ModeInterval, Series
 from app.logs.modes import px4_mode_name
 from app.logs.plausibility import ACCEL_LIMIT_MPS2, clean
+from app.logs.timeline import seconds_since, state_runs
 
 Data = dict[str, npt.NDArray[Any]]
 
@@ -122,9 +123,9 @@ def _int_param(params: dict[str, float], key: str) -> int | None:
     return int(value) if value is not None and np.isfinite(value) else None
 
 
-def _text(info: dict[str, Any], *keys: str) -> str | None:
-    found = [v.strip() for v in (info.get(k) for k in keys) if isinstance(v, str) and v.strip()]
-    return found[0] if found else None
+def _text(info: dict[str, Any], key: str) -> str | None:
+    value = info.get(key)
+    return (value.strip() or None) if isinstance(value, str) else None
 
 
 class _Reader:
@@ -143,7 +144,8 @@ class _Reader:
 
     def samples(self, data: Data, label: str, fields: list[str], limit: float | None = None,
                 valid: tuple[str, ...] = ()) -> tuple[FloatArray, FloatArray] | None:
-        """Times (s since the log start) and values (n, fields) of the samples that pass the checks."""
+        """Times (s since the log start) and values (n, fields) of the samples that pass the checks; None
+        when none do, so that a topic of only bad samples is absent rather than an empty stream."""
         missing = [f for f in ["timestamp", *fields] if f not in data]
         if missing:
             self.warnings.append(f"{label}: missing field(s) {', '.join(missing)}, not used")
@@ -161,9 +163,10 @@ class _Reader:
         if not t_us.size:
             return None
         keep = clean(label, t_us, values, self.warnings, limit)
-        t = (t_us[keep].astype(np.float64) - self.start_us) / 1e6
-        if t.size:
-            self.last_s = max(self.last_s, float(t[-1]))
+        if not keep.any():
+            return None
+        t = seconds_since(t_us[keep], self.start_us)
+        self.last_s = max(self.last_s, float(t[-1]))
         return t, values[keep]
 
     def series(self, topic: str, fields: list[str], unit: str, columns: tuple[str, ...] = (),
@@ -248,14 +251,18 @@ class _Reader:
         return None
 
 
-def _intervals(t: FloatArray, state: npt.NDArray[np.int64], end_s: float) -> list[tuple[float, float, int]]:
-    """Runs of one state value: (start, end, value), each ending where the next begins."""
-    if not state.size:
-        return []
-    change = np.flatnonzero(np.concatenate([[True], state[1:] != state[:-1]]))
-    starts = t[change]
-    ends = np.append(starts[1:], max(end_s, float(starts[-1])))
-    return [(float(s), float(e), int(state[i])) for s, e, i in zip(starts, ends, change, strict=True)]
+def _identity(info: dict[str, Any], params: dict[str, float]) -> Identity:
+    """The board's id is its ``sys_uuid`` alone: ``ver_hw_subtype`` is a hardware revision ("V2") that
+    every board of a kind shares, and would make one airframe of them all."""
+    sysid, mav_type = (_int_param(params, k) for k in ("MAV_SYS_ID", "MAV_TYPE"))
+    return Identity(
+        autopilot="px4",
+        firmware=_firmware(info),
+        board_type=_text(info, "ver_hw"),
+        board_id=_text(info, "sys_uuid"),
+        vehicle_type=_MAV_TYPES.get(mav_type) if mav_type is not None else None,
+        sysid=sysid,
+    )
 
 
 def read_ulog(path: str) -> FlightLog:
@@ -301,20 +308,12 @@ def read_ulog(path: str) -> FlightLog:
 
     duration = max(r.last_s, 0.0)
     modes = [] if nav is None else [
-        ModeInterval(s, e, n, px4_mode_name(n)) for s, e, n in _intervals(st, nav, duration)
+        ModeInterval(s, e, n, px4_mode_name(n)) for s, e, n, _ in state_runs(st, nav, duration)
     ]
     armed = None if arm is None else [
-        Interval(s, e) for s, e, a in _intervals(st, (arm == ARMED).astype(np.int64), duration) if a
+        Interval(s, e) for s, e, a, _ in state_runs(st, (arm == ARMED).astype(np.int64), duration) if a
     ]
-    sysid, mav_type = (_int_param(params, k) for k in ("MAV_SYS_ID", "MAV_TYPE"))
-    identity = Identity(
-        autopilot="px4",
-        firmware=_firmware(info),
-        board_type=_text(info, "ver_hw"),
-        board_id=_text(info, "sys_uuid", "ver_hw_subtype"),
-        vehicle_type=_MAV_TYPES.get(mav_type) if mav_type is not None else None,
-        sysid=sysid,
-    )
+    identity = _identity(info, params)
     return FlightLog(
         path=path, format="ulog", start_us=r.start_us, duration_s=duration, identity=identity, accel=accel,
         modes=modes, armed=armed, throttle=throttle, altitude_m=altitude, climb_rate_mps=climb,

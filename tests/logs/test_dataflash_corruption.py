@@ -463,6 +463,22 @@ def test_parameter_value_turned_text(base: Base, tmp_path: Path, capfd: pytest.C
     assert capfd.readouterr() == ("", "")
 
 
+@pytest.mark.parametrize(("name", "column", "char"), [("GPS", "GMS", "n"), ("GPS", "TimeUS", "d")])
+def test_gps_column_turned_text_or_float_by_one_flip(
+    base: Base, tmp_path: Path, capfd: pytest.CaptureFixture[str], name: str, column: str, char: str
+) -> None:
+    """Regression: GPS time of week as text ('I' -> 'n', same size) raised ValueError out of read_log."""
+    fmt_at = base.fmt_at[name]
+    columns = base.data[fmt_at + FMT_COLUMNS_AT : fmt_at + FMT_LENGTH].split(b"\0")[0].decode().split(",")
+    path = tmp_path / "odd_gps.bin"
+    path.write_bytes(patched(base.data, fmt_at + FMT_FORMAT_AT + columns.index(column), char.encode()))
+    log = read_ok(path)
+    if column == "GMS":
+        assert log.utc_start is None  # no GPS time of week: no date, rather than a wrong one
+    assert imu_samples(log) == imu_samples(base.log)
+    assert capfd.readouterr() == ("", "")
+
+
 def test_unit_id_out_of_character_range(
     base: Base, tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:

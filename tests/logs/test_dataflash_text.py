@@ -298,3 +298,64 @@ def test_mode_names_and_arrays(tmp_path: Path) -> None:
     x = ms.tables["ISBD"].columns["x"]
     assert x.dtype == np.int16 and x.tolist() == [row, row]
     assert ms.warnings == ["skipped 1 line(s) with values that do not parse ('ISBD': 1)"]
+
+
+def _log_with(*lines: str) -> str:
+    """A text log of 100 IMU samples at 400 Hz plus ``lines`` (FMT lines and their messages)."""
+    imu = "".join(f"IMU, {1000 + i * 2500}, 0.1, 0.2, -9.8\n" for i in range(100))
+    return (
+        "FMT, 128, 89, FMT, BBnNZ, Type,Length,Name,Format,Columns\n"
+        "FMT, 1, 20, IMU, Qfff, TimeUS,AccX,AccY,AccZ\n" + imu + "".join(f"{ln}\n" for ln in lines)
+    )
+
+
+ISBH_FMT = "FMT, 4, 20, ISBH, QHBBHHQf, TimeUS,N,type,instance,mul,smp_cnt,SampleUS,smp_rate"
+ISB_ROW = "[" + " ".join(["1"] * 32) + "]"
+ISB_XYZ = ", ".join([ISB_ROW] * 3)
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        # columns read as integers that an FMT declares as text, floats (NaN) or arrays
+        "FMT, 1, 20, IMU, Nfff, TimeUS,AccX,AccY,AccZ\n" + "IMU, abc, 0.1, 0.2, -9.8\n" * 10,
+        "FMT, 1, 20, IMU, ffff, TimeUS,AccX,AccY,AccZ\n" + "IMU, nan, 0.1, 0.2, -9.8\n" * 10,
+        "FMT, 1, 20, IMU, QNfff, TimeUS,I,AccX,AccY,AccZ\n" + "IMU, 5, x, 0.1, 0.2, -9.8\n" * 10,
+        "FMT, 1, 20, IMU, Qffff, TimeUS,I,AccX,AccY,AccZ\n" + "IMU, 5, nan, 0.1, 0.2, -9.8\n" * 10,
+        "FMT, 1, 20, IMU, Qaff, TimeUS,AccX,AccY,AccZ\n" + f"IMU, 5, {ISB_ROW}, 0.2, -9.8\n" * 10,
+        _log_with("FMT, 2, 20, MODE, Qf, TimeUS,Mode", "MODE, 1000, nan"),
+        _log_with("FMT, 3, 20, ARM, QN, TimeUS,ArmState", "ARM, 1000, yes"),
+        _log_with("FMT, 3, 20, EV, QN, TimeUS,Id", "EV, 1000, yes"),
+        _log_with("FMT, 3, 20, GPS, QNNNf, TimeUS,GWk,GMS,I,Spd", "GPS, 1000, a, b, c, 1.0"),
+        _log_with("FMT, 3, 20, GPS, QffBf, TimeUS,GWk,GMS,I,Spd", "GPS, 1000, nan, 1000, 0, 1.0"),
+        _log_with("FMT, 3, 20, GPS, QqIBf, TimeUS,GWk,GMS,I,Spd", "GPS, 1000, 9000000000000, 1000, 0, 1.0"),
+        _log_with("FMT, 3, 20, VIBE, QNffff, TimeUS,IMU,VibeX,VibeY,VibeZ,Clip", "VIBE, 1000, a, 1, 1, 1, 0"),
+        _log_with("FMT, 3, 20, PARM, QNa, TimeUS,Name,Value", f"PARM, 1000, SYSID_THISMAV, {ISB_ROW}"),
+        _log_with(ISBH_FMT, "FMT, 5, 20, ISBD, QNHaaa, TimeUS,N,seqno,x,y,z",
+                  "ISBH, 1000, 1, 0, 0, 10, 32, 1000, 1000.0", f"ISBD, 1000, q, 0, {ISB_XYZ}"),
+        _log_with(ISBH_FMT.replace("QHBBHHQf", "QfBBHHQf"), "FMT, 5, 20, ISBD, QHHaaa, TimeUS,N,seqno,x,y,z",
+                  "ISBH, 1000, nan, 0, 0, 10, 32, 1000, 1000.0", f"ISBD, 1000, 1, 0, {ISB_XYZ}"),
+        _log_with(ISBH_FMT, "FMT, 5, 20, ISBD, QHHhhh, TimeUS,N,seqno,x,y,z",
+                  "ISBH, 1000, 1, 0, 0, 10, 32, 1000, 1000.0", "ISBD, 1000, 1, 0, 1, 2, 3"),
+    ],
+)
+def test_columns_of_the_wrong_kind_are_not_used(content: str, tmp_path: Path) -> None:
+    """Regression: these raised ValueError, TypeError or OverflowError (or warned) out of read_log."""
+    path = tmp_path / "odd.log"
+    path.write_text(content)
+    log = read_log(path)  # filterwarnings=error: a cast warning fails too
+    assert all(len(a) and np.all(np.isfinite(a.accel_mps2)) for a in log.accel)
+
+
+def test_mode_names_of_text_logs_are_flight_modes(tmp_path: Path) -> None:
+    """Regression: a MODE column of names (as Mission Planner writes 3.x text logs) raised ValueError."""
+    path = tmp_path / "named.log"
+    path.write_text(_log_with(
+        "FMT, 2, 20, MODE, QMB, TimeUS,Mode,ThrCrs", "MODE, 1000, Stabilize, 0", "MODE, 50000, AltHold, 0",
+        "MODE, 60000, AltHold, 0", "MODE, 100000, Loiter, 0", "MODE, 150000, Zoom, 0",
+    ))
+    log = read_log(path)
+    assert [(m.start_s, m.end_s, m.number, m.name) for m in log.modes] == [
+        (0.0, 0.049, 0, "STABILIZE"), (0.049, 0.099, 2, "ALT_HOLD"), (0.099, 0.149, 5, "LOITER"),
+        (0.149, log.duration_s, -1, "ZOOM"),
+    ]

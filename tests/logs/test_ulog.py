@@ -7,6 +7,7 @@ import struct
 import time
 from datetime import UTC, datetime
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ import pyulog
 
 from app.errors import LogFormatError
 from app.logs.model import FlightLog
-from app.logs.ulog import _quat_to_euler_deg, read_ulog
+from app.logs.ulog import _identity, _quat_to_euler_deg, _Reader, read_ulog
 from tests.conftest import realdata_path
 
 FILES = ["ulog/13.ulg", "ulog/sample_log_small.ulg"]
@@ -199,3 +200,26 @@ def test_non_logs_are_format_errors(
     path = tmp_path / "x.ulg"
     path.write_bytes(content)
     assert _read_quietly(path, capfd) is None
+
+
+def test_a_topic_of_only_bad_samples_is_absent_not_empty() -> None:
+    """Regression: a sensor_accel whose every sample was dropped became an AccelStream of 0 samples, whose
+    mean in ``inspect --json`` was NaN (not JSON)."""
+    n = 50
+    bad = {"timestamp": np.arange(n, dtype=np.uint64) * 1000, "x": np.full(n, np.nan, np.float32),
+           "y": np.zeros(n, np.float32), "z": np.zeros(n, np.float32)}
+    good = {**bad, "x": np.zeros(n, np.float32)}
+    ulog = SimpleNamespace(start_timestamp=0, data_list=[
+        SimpleNamespace(name="sensor_accel", multi_id=0, data=bad),
+        SimpleNamespace(name="sensor_accel", multi_id=1, data=good),
+    ])
+    reader = _Reader(ulog)
+    assert [(a.source, a.instance, len(a)) for a in reader.accel()] == [("sensor_accel", 1, n)]
+    assert reader.warnings == ["sensor_accel[0]: dropped 50 samples not finite or beyond 314"]
+
+
+def test_board_id_is_the_uuid_never_the_hardware_revision() -> None:
+    """Regression: without sys_uuid, ver_hw_subtype ("V2", shared by every FMUv2) became the board id."""
+    info = {"ver_hw": "PX4_FMU_V3", "ver_hw_subtype": "V2"}
+    assert _identity(info, {}).board_id is None
+    assert _identity({**info, "sys_uuid": " 0001abcd "}, {"MAV_SYS_ID": 3.0}).board_id == "0001abcd"
