@@ -133,7 +133,7 @@ def _tilt(log: FlightLog, grid: F64) -> F64 | None:
 
 def hover_windows(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> list[HoverWindow]:
     """Maximal stretches of at least ``cfg.min_duration_s`` where every applicable rule holds."""
-    if log.duration_s <= 0:
+    if log.duration_s <= 0 or not log.accel:
         return []
     grid = np.arange(0.0, log.duration_s, 1.0 / GRID_HZ)
     rules = _Rules(grid)
@@ -154,8 +154,6 @@ def hover_windows(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> list[Hove
     if throttle is not None:
         steady = _rolling_std(throttle, int(cfg.throttle_window_s * GRID_HZ)) < cfg.max_throttle_std
     rules.apply("throttle steady", steady, "no throttle")
-    if not log.accel:
-        return []
     reason = "; ".join(rules.applied)
     if rules.missing:
         reason += "; not checked: " + ", ".join(dict.fromkeys(rules.missing))

@@ -28,6 +28,23 @@ PX4_NAV_STATES = {
 }  # fmt: skip
 
 
+# PX4 over MAVLink packs its mode into HEARTBEAT.custom_mode: main mode in bits 16-23, sub mode in 24-31
+PX4_MAIN_MODES = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 5: "ACRO", 6: "OFFBOARD", 7: "STAB", 8: "RATTITUDE"}
+PX4_AUTO_SUB_MODES = {
+    1: "AUTO_READY", 2: "AUTO_TAKEOFF", 3: "AUTO_LOITER", 4: "AUTO_MISSION", 5: "AUTO_RTL", 6: "AUTO_LAND",
+    8: "AUTO_FOLLOW_TARGET", 9: "AUTO_PRECLAND",
+}  # fmt: skip
+PX4_AUTO = 4
+
+
+def px4_custom_mode_name(custom_mode: int) -> str:
+    """The PX4 mode of a MAVLink HEARTBEAT, named like ``vehicle_status.nav_state`` names it."""
+    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+    if main == PX4_AUTO:
+        return PX4_AUTO_SUB_MODES.get(sub, f"AUTO{sub}")
+    return PX4_MAIN_MODES.get(main, f"PX4_MODE{main}")
+
+
 def vehicle_from_firmware(firmware: str | None) -> str:
     """'copter', 'plane', 'rover' or 'sub' from a firmware string such as 'ArduCopter V4.1.3'."""
     text = (firmware or "").lower()

@@ -23,7 +23,7 @@ from app.errors import LogFormatError
 from app.logs.identity import identity_from_text
 from app.logs.mavlink_frames import Columns, Frames, IntArray, decode, scan_frames
 from app.logs.model import AccelStream, FlightLog, FloatArray, Identity, Interval, ModeInterval, Series
-from app.logs.modes import ardupilot_mode_name
+from app.logs.modes import ardupilot_mode_name, px4_custom_mode_name
 from app.logs.plausibility import ACCEL_LIMIT_MPS2, STANDARD_GRAVITY, clean
 from app.logs.timeline import seconds_since, state_runs
 
@@ -254,9 +254,12 @@ def _modes(
     t = seconds_since(hb.t_us[keep], start_us)
     number = hb.cols["custom_mode"].astype(np.int64)[keep]
     vehicle = identity.vehicle_type or "copter"
-    modes = [ModeInterval(s, e, n, ardupilot_mode_name(n, vehicle)
-                          if identity.autopilot == "ardupilot" else f"MODE{n}")
-             for s, e, n, _ in state_runs(t, number, end_s)]
+    def name(n: int) -> str:
+        if identity.autopilot == "px4":
+            return px4_custom_mode_name(n)
+        return ardupilot_mode_name(n, vehicle) if identity.autopilot == "ardupilot" else f"MODE{n}"
+
+    modes = [ModeInterval(s, e, n, name(n)) for s, e, n, _ in state_runs(t, number, end_s)]
     armed = (hb.cols["base_mode"].astype(np.int64)[keep] & _SAFETY_ARMED) != 0
     return modes, [Interval(s, e) for s, e, on, _ in state_runs(t, armed.astype(np.int64), end_s) if on]
 

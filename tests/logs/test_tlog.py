@@ -413,3 +413,20 @@ def test_a_ground_station_alone_is_not_a_flight_log(tmp_path: Path) -> None:
                               for k in range(5)))
     with pytest.raises(LogFormatError, match="no telemetry from a vehicle"):
         read_tlog(str(path))
+
+
+def test_px4_modes_are_decoded_from_custom_mode(tmp_path: Path) -> None:
+    fc = dialect.MAVLink(None, 1, 1)
+    out = []
+    for k in range(20):
+        t, boot_ms = T0 + 100_000 * k, 5_000 + 100 * k
+        custom = (3 << 16) if k < 10 else (4 << 16) | (3 << 24)  # POSCTL, then AUTO / LOITER
+        out += [
+            _pack(fc, dialect.MAVLink_heartbeat_message(2, 12, 129, custom, 4, 3), t),
+            _pack(fc, dialect.MAVLink_highres_imu_message(boot_ms * 1000, 0.1, 0.0, -9.8, *[0.0] * 10, 0), t),
+        ]
+    path = tmp_path / "px4.tlog"
+    path.write_bytes(b"".join(out))
+    log = read_tlog(str(path))
+    assert log.identity.autopilot == "px4"
+    assert [m.name for m in log.modes] == ["POSCTL", "AUTO_LOITER"]
