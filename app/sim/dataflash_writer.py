@@ -3,7 +3,8 @@
 A message is ``0xA3 0x95 <type id>`` followed by its fields, little-endian and unpadded. FMT messages
 define each type; UNIT, MULT and FMTU attach units. Each ``add_*`` call packs a whole block of messages
 with one numpy structured array; ``write`` orders every message once (header first, then by TimeUS) and
-scatters the blocks into the output, so no Python code runs per message.
+scatters the blocks into the output (a big block already in time order goes in with one masked copy), so
+no Python code runs per message.
 
     writer = DataFlashWriter()
     writer.add_messages(ARDUCOPTER_4_3["IMU"], {"TimeUS": t_us, "I": 0, "AccZ": acc_z, ...})
@@ -132,12 +133,15 @@ ARDUCOPTER_4_3: dict[str, MessageFormat] = {f.name: f for f in (
          "s#---SmDUmnhnh-", "F----0BGGB000--"),
     _fmt(115, "MODE", "QMBB", "TimeUS,Mode,ModeNum,Rsn", "s---", "F---"),
     _fmt(160, "ACC", "QBQfff", "TimeUS,I,SampleUS,AccX,AccY,AccZ", "s#sooo", "F-F000"),
+    _fmt(161, "GYR", "QBQfff", "TimeUS,I,SampleUS,GyrX,GyrY,GyrZ", "s#sEEE", "F-F000"),
     _fmt(162, "IMU", "QBffffffIIfBBHH", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ,EG,EA,T,GH,AH,GHz,AHz",
          "s#EEEooo--O--zz", "F-000000-----00"),
     _fmt(163, "ISBH", "QHBBHHQf", "TimeUS,N,type,instance,mul,smp_cnt,SampleUS,smp_rate",
          "s-----sz", "F-----F-"),
     _fmt(164, "ISBD", "QHHaaa", "TimeUS,N,seqno,x,y,z", "s--ooo", "F--???"),
     _fmt(165, "VIBE", "QBfffI", "TimeUS,IMU,VibeX,VibeY,VibeZ,Clip", "s#ooo-", "F-000-"),
+    _fmt(180, "EV", "QB", "TimeUS,Id", "s-", "F-"),
+    _fmt(185, "ARM", "QBIBB", "TimeUS,ArmState,ArmChecks,Forced,Method", "s----", "F----"),
     _fmt(200, "VER", "QBHBBBBIZH", "TimeUS,BT,BST,Maj,Min,Pat,FWT,GH,FWS,APJ", "s---------", "F---------"),
 )}  # fmt: skip
 
@@ -289,16 +293,23 @@ class DataFlashWriter:
         time_us = np.concatenate([b.time_us for b in blocks])
         length = np.repeat([b.data.shape[1] for b in blocks], sizes).astype(np.int64)
         order = np.lexsort((time_us, phase))  # stable: ties keep block order, then row order
+        sorted_length = length[order]
         start = np.empty_like(length)
-        start[order] = np.cumsum(length[order]) - length[order]
+        start[order] = np.cumsum(sorted_length) - sorted_length
         out = np.empty(int(length.sum()), np.uint8)
+        block_of = np.repeat(np.arange(len(blocks)), sizes)[order]
         first = 0
-        for block, n in zip(blocks, sizes, strict=True):
+        for index, (block, n) in enumerate(zip(blocks, sizes, strict=True)):
             width = block.data.shape[1]
-            step = max(1, (1 << 22) // width)  # bound the scatter index to ~32 MB
-            for i in range(0, n, step):
-                dest = start[first + i : first + min(n, i + step)]
-                out[dest[:, None] + np.arange(width)] = block.data[i : i + step]
+            if block.data.size > out.size // 8 and bool((block.time_us[1:] >= block.time_us[:-1]).all()):
+                # A big block whose rows keep their order in the output is copied through one boolean
+                # mask: several times faster than scattering each of its bytes.
+                out[np.repeat(block_of == index, sorted_length)] = block.data.reshape(-1)
+            else:
+                step = max(1, (1 << 22) // width)  # bound the scatter index to ~32 MB
+                for i in range(0, n, step):
+                    dest = start[first + i : first + min(n, i + step)]
+                    out[dest[:, None] + np.arange(width)] = block.data[i : i + step]
             first += n
         return out
 

@@ -215,3 +215,28 @@ def test_refuses_a_start_time_pymavlink_would_misread() -> None:
     writer.add_param(F["PARM"].type_id, "X", 1.0)  # FMTU's TimeUS would equal PARM's type id
     with pytest.raises(ValueError, match="TimeUS >= 256"):
         writer.to_bytes()
+
+
+def test_big_blocks_in_and_out_of_time_order(tmp_path: Path) -> None:
+    """Big blocks are copied whole when their times are sorted and scattered when not: same log either way."""
+    rng = np.random.default_rng(8)
+    n_imu, n_att = 5000, 3000
+    t_imu = T0_US + np.arange(n_imu, dtype=np.uint64) * 2500
+    t_att = T0_US + 7 + rng.permutation(n_att).astype(np.uint64) * 4000  # a big block out of order
+    writer = DataFlashWriter()
+    writer.add_messages(F["IMU"], {"TimeUS": t_imu, "I": 0, **{c: rng.normal(0, 1, n_imu) for c in (
+        "GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ")}, "EG": 0, "EA": 0, "T": 40.0, "GH": 1, "AH": 1,
+        "GHz": 8000, "AHz": 4000})  # fmt: skip
+    roll = rng.uniform(-30, 30, n_att).round(2)
+    writer.add_messages(F["ATT"], {"TimeUS": t_att, "DesRoll": 0.0, "Roll": roll, "DesPitch": 0.0,
+                                   "Pitch": 0.0, "DesYaw": 0.0, "Yaw": 0.0, "ErrRP": 0.0, "ErrYaw": 0.0,
+                                   "AEKF": 3})  # fmt: skip
+    writer.add_text(T0_US + 1, "between")
+    writer.write(tmp_path / "big.bin")
+    _, messages = _read_all(tmp_path / "big.bin")
+    body = [m for m in messages if m.get_type() in ("IMU", "ATT", "MSG")]
+    assert [m.TimeUS for m in body] == sorted(m.TimeUS for m in body)
+    att = {m.TimeUS: m.Roll for m in body if m.get_type() == "ATT"}
+    np.testing.assert_allclose([att[t] for t in t_att.tolist()], roll, atol=1e-9)
+    acc = [m.AccX for m in body if m.get_type() == "IMU"]
+    assert len(acc) == n_imu and body[1].get_type() == "MSG"
