@@ -6,8 +6,9 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from datetime import UTC, datetime
 
-from app.errors import PropwatchError
+from app.errors import PropwatchError, SimulationError
 
 EXIT_OK, EXIT_UNUSABLE, EXIT_USAGE = 0, 1, 2
 
@@ -20,6 +21,106 @@ def _inspect(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+IMBALANCE_HELP = (
+    "extra static imbalance on the damaged rotor in g*mm (gram-millimetres, the unit propeller balancers "
+    "use: a 0.05 g chip at a 120 mm tip is 6 g*mm; new props carry 0.1-0.4); default 0, healthy. With "
+    "--model paper any value > 0 selects the paper's fault parameters"
+)
+
+
+def _utc(text: str) -> datetime:
+    """An ISO date or date-time; without a zone it is UTC."""
+    try:
+        when = datetime.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an ISO date or date-time: {text!r}") from None
+    return when.replace(tzinfo=UTC) if when.tzinfo is None else when.astimezone(UTC)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from app.sim.simulator import DEFAULT_START, FlightOptions, simulate_flight
+
+    options = FlightOptions(
+        duration_s=args.duration, seed=args.seed, imbalance_gmm=args.imbalance, rotor=args.rotor,
+        model=args.model, frame=args.frame, airframe=args.airframe, imu_rate_hz=args.imu_rate,
+        batch=args.batch, raw_imu=args.raw_imu, start_utc=args.start or DEFAULT_START,
+        altitude_m=args.altitude, hover_mode=args.hover_mode, translate=args.translate, wind_mps=args.wind,
+        mass_kg=args.mass, kf=args.kf, sample_rate_hz=args.sample_rate,
+    )  # fmt: skip
+    try:
+        summary = simulate_flight(args.out, options)
+    except OSError as err:
+        raise SimulationError(f"cannot write {args.out}: {err.strerror}") from None
+    print(summary.line())
+    return EXIT_OK
+
+
+def _simulate_fleet(args: argparse.Namespace) -> int:
+    from app.sim.fleet import simulate_fleet
+    from app.sim.simulator import DEFAULT_START
+
+    try:
+        summary = simulate_fleet(args.directory, args.airframes, args.flights, args.seed,
+                                 duration_s=args.duration, imu_rate_hz=args.imu_rate, batch=args.batch,
+                                 start_utc=args.start or DEFAULT_START)  # fmt: skip
+    except OSError as err:
+        raise SimulationError(f"cannot write into {args.directory}: {err.strerror}") from None
+    print(summary.line())
+    return EXIT_OK
+
+
+def _add_simulate(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    sim = commands.add_parser(
+        "simulate", help="write the DataFlash log of a simulated flight",
+        description="Simulate an ArduCopter 4.3 flight (take-off, hover, landing) with healthy or damaged "
+        "propellers and write the .bin log the autopilot would. See docs/method.md, 'Simulation'.",
+    )  # fmt: skip
+    sim.add_argument("out", metavar="OUT.bin", help="the log to write")
+    sim.add_argument("--imbalance", type=float, default=0.0, metavar="G_MM", help=IMBALANCE_HELP)
+    sim.add_argument("--rotor", type=int, default=1, metavar="K", help="damaged motor (ArduPilot's number)")
+    sim.add_argument("--seed", type=int, default=0, metavar="N", help="the flight's random seed (0)")
+    sim.add_argument("--duration", type=float, default=120.0, metavar="S", help="log length in seconds (120)")
+    sim.add_argument("--model", choices=("physical", "paper"), default="physical",
+                     help="physical: rotating imbalance force seen through ArduPilot's IMU chain; paper: the "
+                     "paper's eq 17 noise model (Table 1 quad), which has no rotor frequency")  # fmt: skip
+    sim.add_argument("--frame", choices=("quad", "hexa", "octo"), default="quad", help="X frame (quad)")
+    sim.add_argument("--airframe", type=int, default=1, metavar="N",
+                     help="which simulated airframe flies: its board serial, SYSID and props (1)")
+    sim.add_argument("--imu-rate", type=int, choices=(25, 50, 100, 200, 400), default=400,
+                     help="IMU message rate in Hz (400: LOG_BITMASK IMU_FAST; 25 without it)")
+    sim.add_argument("--batch", action="store_true",
+                     help="also log the batch sampler (ISBH/ISBD): 1024 raw pre-filter samples per batch")
+    sim.add_argument("--raw-imu", action="store_true", help="also log every raw sample as ACC/GYR (large)")
+    sim.add_argument("--sample-rate", type=float, default=2000.0, metavar="HZ",
+                     help="accelerometer backend sample rate, 1000-8000 (2000)")
+    sim.add_argument("--start", type=_utc, default=None, metavar="ISO",
+                     help="UTC date-time of the log's start (2024-06-03T09:00)")
+    sim.add_argument("--altitude", type=float, default=8.0, metavar="M", help="hover height in metres (8)")
+    sim.add_argument("--hover-mode", choices=("loiter", "poshold"), default="loiter", help="the hover's mode")
+    sim.add_argument("--translate", action="store_true", help="fly a 20 m leg and hover a second time")
+    sim.add_argument("--wind", type=float, default=2.0, metavar="M/S", help="mean wind speed (2)")
+    sim.add_argument("--mass", type=float, default=None, metavar="KG", help="take-off mass (frame default)")
+    sim.add_argument("--kf", type=float, default=None, metavar="N/(rad/s)^2",
+                     help="propeller thrust coefficient K_f of eq 1 (frame default); with --mass it sets the "
+                     "hover rotor speed sqrt(m g / (rotors K_f))")  # fmt: skip
+    sim.set_defaults(run=_simulate)
+
+    fleet = commands.add_parser(
+        "simulate-fleet", help="write logs of a simulated fleet and their labels (truth.json)",
+        description="Several airframes flown over weeks: one stays healthy, one chips a propeller that gets "
+        "worse, one gets new props. Every flight's label is in DIR/truth.json.",
+    )  # fmt: skip
+    fleet.add_argument("directory", metavar="DIR", help="where to write the logs (created if missing)")
+    fleet.add_argument("--airframes", type=int, required=True, metavar="N", help="how many (1-255)")
+    fleet.add_argument("--flights", type=int, required=True, metavar="M", help="flights per airframe")
+    fleet.add_argument("--seed", type=int, default=0, metavar="S", help="the fleet's random seed (0)")
+    fleet.add_argument("--duration", type=float, default=90.0, metavar="S", help="typical log length (90)")
+    fleet.add_argument("--imu-rate", type=int, choices=(25, 50, 100, 200, 400), default=400)
+    fleet.add_argument("--batch", action="store_true", help="also log the batch sampler (ISBH/ISBD)")
+    fleet.add_argument("--start", type=_utc, default=None, metavar="ISO", help="date of the first flights")
+    fleet.set_defaults(run=_simulate_fleet)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="propwatch", description="Find damaged propellers from multirotor flight logs."
@@ -29,6 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("log", metavar="LOG", help="a .bin, .log, .tlog or .ulg file")
     inspect.add_argument("--json", action="store_true", help="print the JSON document of DESIGN.md")
     inspect.set_defaults(run=_inspect)
+    _add_simulate(commands)
     return parser
 
 
