@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 from datetime import UTC, datetime
 
-from app.errors import PropwatchError, SimulationError
+from app.errors import AnalysisError, PropwatchError, SimulationError
 
 EXIT_OK, EXIT_UNUSABLE, EXIT_USAGE = 0, 1, 2
 
@@ -19,6 +19,45 @@ def _inspect(args: argparse.Namespace) -> int:
     report = inspect_log(args.log)
     print(json.dumps(report, indent=2) if args.json else format_text(report))
     return EXIT_OK
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from app.analysis.render import write_pngs
+    from app.analyze import analysis_report, format_text, load_baseline, score_flight
+
+    baseline = load_baseline(args.baseline, args.mode)
+    outcomes = [score_flight(path, baseline) for path in args.flights]
+    if args.png_dir is not None:
+        try:
+            for outcome in outcomes:
+                if outcome.result is not None:
+                    write_pngs(outcome.result, baseline, args.png_dir)
+        except OSError as err:
+            raise AnalysisError(f"cannot write PNGs into {args.png_dir}: {err.strerror}") from None
+    report = analysis_report(baseline, outcomes)
+    if args.json:
+        print(json.dumps(report, indent=2, allow_nan=False))
+    else:
+        print(format_text(report, [o.reason for o in outcomes]))
+    return EXIT_OK
+
+
+def _add_analyze(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    analyze = commands.add_parser(
+        "analyze", help="score flights against a healthy baseline (no database needed)",
+        description="Build a baseline from healthy flights of one airframe and score every FLIGHT against "
+        "it. An unreadable FLIGHT is reported and the others still scored; an unusable baseline exits 1.",
+    )
+    analyze.add_argument("flights", nargs="+", metavar="FLIGHT", help="a log to score")
+    analyze.add_argument("--baseline", action="append", required=True, metavar="LOG",
+                         help="a healthy flight of the same airframe (repeat for more)")
+    analyze.add_argument("--mode", choices=("paper", "baseline"), default=None,
+                         help="paper: normalize each window by its own min and max (eq 6); baseline: by the "
+                         "baseline's robust range (the engine's default)")
+    analyze.add_argument("--json", action="store_true", help="print the JSON document of DESIGN.md")
+    analyze.add_argument("--png-dir", default=None, metavar="DIR",
+                         help="write the <flight>_<axis>.png snowflakes of every scored flight")
+    analyze.set_defaults(run=_analyze)
 
 
 IMBALANCE_HELP = (
@@ -46,7 +85,7 @@ def _simulate(args: argparse.Namespace) -> int:
         batch=args.batch, raw_imu=args.raw_imu, start_utc=args.start or DEFAULT_START,
         altitude_m=args.altitude, hover_mode=args.hover_mode, translate=args.translate, wind_mps=args.wind,
         mass_kg=args.mass, kf=args.kf, sample_rate_hz=args.sample_rate,
-    )  # fmt: skip
+    )
     try:
         summary = simulate_flight(args.out, options)
     except OSError as err:
@@ -62,7 +101,7 @@ def _simulate_fleet(args: argparse.Namespace) -> int:
     try:
         summary = simulate_fleet(args.directory, args.airframes, args.flights, args.seed,
                                  duration_s=args.duration, imu_rate_hz=args.imu_rate, batch=args.batch,
-                                 start_utc=args.start or DEFAULT_START)  # fmt: skip
+                                 start_utc=args.start or DEFAULT_START)
     except OSError as err:
         raise SimulationError(f"cannot write into {args.directory}: {err.strerror}") from None
     print(summary.line())
@@ -74,7 +113,7 @@ def _add_simulate(commands: argparse._SubParsersAction[argparse.ArgumentParser])
         "simulate", help="write the DataFlash log of a simulated flight",
         description="Simulate an ArduCopter 4.3 flight (take-off, hover, landing) with healthy or damaged "
         "propellers and write the .bin log the autopilot would. See docs/method.md, 'Simulation'.",
-    )  # fmt: skip
+    )
     sim.add_argument("out", metavar="OUT.bin", help="the log to write")
     sim.add_argument("--imbalance", type=float, default=0.0, metavar="G_MM", help=IMBALANCE_HELP)
     sim.add_argument("--rotor", type=int, default=1, metavar="K", help="damaged motor (ArduPilot's number)")
@@ -82,7 +121,7 @@ def _add_simulate(commands: argparse._SubParsersAction[argparse.ArgumentParser])
     sim.add_argument("--duration", type=float, default=120.0, metavar="S", help="log length in seconds (120)")
     sim.add_argument("--model", choices=("physical", "paper"), default="physical",
                      help="physical: rotating imbalance force seen through ArduPilot's IMU chain; paper: the "
-                     "paper's eq 17 noise model (Table 1 quad), which has no rotor frequency")  # fmt: skip
+                     "paper's eq 17 noise model (Table 1 quad), which has no rotor frequency")
     sim.add_argument("--frame", choices=("quad", "hexa", "octo"), default="quad", help="X frame (quad)")
     sim.add_argument("--airframe", type=int, default=1, metavar="N",
                      help="which simulated airframe flies: its board serial, SYSID and props (1)")
@@ -102,14 +141,14 @@ def _add_simulate(commands: argparse._SubParsersAction[argparse.ArgumentParser])
     sim.add_argument("--mass", type=float, default=None, metavar="KG", help="take-off mass (frame default)")
     sim.add_argument("--kf", type=float, default=None, metavar="N/(rad/s)^2",
                      help="propeller thrust coefficient K_f of eq 1 (frame default); with --mass it sets the "
-                     "hover rotor speed sqrt(m g / (rotors K_f))")  # fmt: skip
+                     "hover rotor speed sqrt(m g / (rotors K_f))")
     sim.set_defaults(run=_simulate)
 
     fleet = commands.add_parser(
         "simulate-fleet", help="write logs of a simulated fleet and their labels (truth.json)",
         description="Several airframes flown over weeks: one stays healthy, one chips a propeller that gets "
         "worse, one gets new props. Every flight's label is in DIR/truth.json.",
-    )  # fmt: skip
+    )
     fleet.add_argument("directory", metavar="DIR", help="where to write the logs (created if missing)")
     fleet.add_argument("--airframes", type=int, required=True, metavar="N", help="how many (1-255)")
     fleet.add_argument("--flights", type=int, required=True, metavar="M", help="flights per airframe")
@@ -130,6 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("log", metavar="LOG", help="a .bin, .log, .tlog or .ulg file")
     inspect.add_argument("--json", action="store_true", help="print the JSON document of DESIGN.md")
     inspect.set_defaults(run=_inspect)
+    _add_analyze(commands)
     _add_simulate(commands)
     return parser
 

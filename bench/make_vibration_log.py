@@ -98,12 +98,12 @@ def add_inertial(w: DataFlashWriter, rng: np.random.Generator, flight: Flight, d
             "TimeUS": t, "I": i, "GyrX": gyr[:, 0], "GyrY": gyr[:, 1], "GyrZ": gyr[:, 2],
             "AccX": acc[:, 0], "AccY": acc[:, 1], "AccZ": acc[:, 2], "EG": 0, "EA": 0,
             "T": 45.0 + i + 0.002 * flight.seconds(t), "GH": 1, "AH": 1, "GHz": 8000, "AHz": 4000,
-        })  # fmt: skip
+        })
     for i in range(3):
         t = stamps(rng, 1000, duration_s, offset_us=300 + 2 * i)
         acc = flight.accel(rng, t - 250, i)
         w.add_messages(F["ACC"], {"TimeUS": t, "I": i, "SampleUS": t - 250,
-                                  "AccX": acc[:, 0], "AccY": acc[:, 1], "AccZ": acc[:, 2]})  # fmt: skip
+                                  "AccX": acc[:, 0], "AccY": acc[:, 1], "AccZ": acc[:, 2]})
     # Batch sampler: collect 1024 samples of one IMU, then post them as 32 ISBD messages; IMUs in turn.
     n_batch = int((duration_s - 2) / BATCH_PERIOD_S)
     start_us = T0_US + 1_000_000 + np.rint(np.arange(n_batch) * BATCH_PERIOD_S * 1e6).astype(np.uint64)
@@ -111,7 +111,7 @@ def add_inertial(w: DataFlashWriter, rng: np.random.Generator, flight: Flight, d
     batch, instance = np.arange(n_batch), np.arange(n_batch) % 3
     w.add_messages(F["ISBH"], {"TimeUS": head_us, "N": batch % 65536, "type": 0, "instance": instance,
                                "mul": BATCH_MUL, "smp_cnt": BATCH_SAMPLES, "SampleUS": start_us,
-                               "smp_rate": BATCH_RATE_HZ})  # fmt: skip
+                               "smp_rate": BATCH_RATE_HZ})
     per_msg = BATCH_SAMPLES // 32
     sample_us = start_us[:, None] + np.rint(np.arange(BATCH_SAMPLES) * 1e6 / BATCH_RATE_HZ).astype(np.uint64)
     acc = np.empty((n_batch, BATCH_SAMPLES, 3))
@@ -122,7 +122,7 @@ def add_inertial(w: DataFlashWriter, rng: np.random.Generator, flight: Flight, d
     seq = np.tile(np.arange(per_msg), n_batch)
     w.add_messages(F["ISBD"], {"TimeUS": np.repeat(head_us, per_msg) + 5 + seq.astype(np.uint64) * 3000,
                                "N": np.repeat(batch % 65536, per_msg), "seqno": seq,
-                               "x": raw[:, :, 0], "y": raw[:, :, 1], "z": raw[:, :, 2]})  # fmt: skip
+                               "x": raw[:, :, 0], "y": raw[:, :, 1], "z": raw[:, :, 2]})
 
 
 def add_slow(w: DataFlashWriter, rng: np.random.Generator, flight: Flight, duration_s: float) -> None:
@@ -132,7 +132,7 @@ def add_slow(w: DataFlashWriter, rng: np.random.Generator, flight: Flight, durat
     yaw = (90 + 0.05 * flight.seconds(t)) % 360
     w.add_messages(F["ATT"], {"TimeUS": t, "DesRoll": roll + 0.1, "Roll": roll, "DesPitch": pitch - 0.1,
                               "Pitch": pitch, "DesYaw": yaw, "Yaw": yaw, "ErrRP": 0.05, "ErrYaw": 0.03,
-                              "AEKF": 3})  # fmt: skip
+                              "AEKF": 3})
     for core in range(3):
         tk = t + 40 + core
         w.add_messages(F["XKF1"], {
@@ -140,33 +140,33 @@ def add_slow(w: DataFlashWriter, rng: np.random.Generator, flight: Flight, durat
             "VN": rng.normal(0, 0.05, t.size), "VE": rng.normal(0, 0.05, t.size), "VD": -flight.climb(tk),
             "dPD": -flight.climb(tk), "PN": 0.3 * np.sin(flight.seconds(tk) / 20), "PE": 0.2,
             "PD": -flight.altitude(tk), "GX": 0.01, "GY": -0.02, "GZ": 0.0, "OH": 0.0,
-        })  # fmt: skip
+        })
     t = stamps(rng, 10, duration_s, offset_us=5000)
     thr, alt, climb_cms = flight.throttle(t), flight.altitude(t), 100 * flight.climb(t)
     w.add_messages(F["CTUN"], {"TimeUS": t, "ThI": thr, "ABst": 0.0, "ThO": thr, "ThH": HOVER_THROTTLE,
                                "DAlt": alt, "Alt": alt + rng.normal(0, 0.05, t.size),
                                "BAlt": alt + rng.normal(0, 0.2, t.size), "DSAlt": np.nan, "SAlt": 0.0,
-                               "TAlt": alt, "DCRt": climb_cms, "CRt": climb_cms})  # fmt: skip
+                               "TAlt": alt, "DCRt": climb_cms, "CRt": climb_cms})
     pwm = np.where(thr > 0, 1100 + 800 * thr, 1000)
     motors = {f"C{m + 1}": pwm + off + rng.normal(0, 4, t.size) for m, off in enumerate((12, -9, 7, -10))}
     w.add_messages(F["RCOU"], {"TimeUS": t + 300, **motors, **{f"C{m}": 0 for m in range(5, 15)}})
     for i in range(3):
         vib = 0.25 + 3.5 * flight.throttle(t) * (1.0, 0.8, 1.25)[i]
         w.add_messages(F["VIBE"], {"TimeUS": t + 600 + i, "IMU": i, "VibeX": vib * 0.7, "VibeY": vib * 0.75,
-                                   "VibeZ": vib + rng.normal(0, 0.05, t.size), "Clip": 0})  # fmt: skip
+                                   "VibeZ": vib + rng.normal(0, 0.05, t.size), "Clip": 0})
     curr = 1.2 + 40 * thr**1.5
     used_mah = np.cumsum(curr) * 0.1 / 3.6
     volt = 16.8 - 1.2 * used_mah / 5200 - 0.02 * curr
     used_wh, remaining_pct = np.cumsum(volt * curr) * 0.1 / 3600, np.rint(100 - 100 * used_mah / 5200)
     w.add_messages(F["BAT"], {"TimeUS": t + 900, "Instance": 0, "Volt": volt, "VoltR": volt + 0.02 * curr,
                               "Curr": curr, "CurrTot": used_mah, "EnrgTot": used_wh, "Temp": 0.0,
-                              "Res": 0.02, "RemPct": remaining_pct})  # fmt: skip
+                              "Res": 0.02, "RemPct": remaining_pct})
     t = stamps(rng, 5, duration_s, offset_us=7000)
     north_m = 0.3 * np.sin(flight.seconds(t) / 20)
     w.add_messages(F["GPS"], {"TimeUS": t, "I": 0, "Status": 3, "GMS": 378_000_000 + (t - T0_US) // 1000,
                               "GWk": 2380, "NSats": 18, "HDop": 0.7, "Lat": HOME[0] + north_m / 111_320,
                               "Lng": HOME[1], "Alt": HOME[2] + flight.altitude(t), "Spd": 0.1, "GCrs": 12.0,
-                              "VZ": -flight.climb(t), "Yaw": 0.0, "U": 1})  # fmt: skip
+                              "VZ": -flight.climb(t), "Yaw": 0.0, "U": 1})
     modes = np.array([T0_US + 100_000, T0_US + 20_000_000, T0_US + int((duration_s - 20) * 1e6)])
     w.add_messages(F["MODE"], {"TimeUS": modes, "Mode": [0, 5, 9], "ModeNum": [0, 5, 9], "Rsn": [0, 1, 1]})
 
@@ -179,14 +179,14 @@ def add_startup(w: DataFlashWriter) -> None:
         "INS_LOG_BAT_LGIN": 20, "INS_LOG_BAT_LGCT": 32, "INS_HNTCH_ENABLE": 0,
         "MOT_THST_HOVER": HOVER_THROTTLE, "MOT_PWM_MIN": 1000, "MOT_PWM_MAX": 2000,
         "BATT_MONITOR": 4, "BATT_CAPACITY": 5200,
-    }, {"LOG_BITMASK": 176126, "INS_LOG_BAT_MASK": 0, "INS_RAW_LOG_OPT": 0})  # fmt: skip
+    }, {"LOG_BITMASK": 176126, "INS_LOG_BAT_MASK": 0, "INS_RAW_LOG_OPT": 0})
     fws = "ArduCopter V4.3.6 (0c5e999c)"
     texts = [fws, "ChibiOS: 66e5de0d", "CubeOrange 00000000 00000000 00000000", "RC Protocol: SBUS",
-             "Frame: QUAD/X"] + [f"EKF3 IMU{i} is using GPS" for i in range(3)]  # fmt: skip
+             "Frame: QUAD/X"] + [f"EKF3 IMU{i} is using GPS" for i in range(3)]
     for k, text in enumerate(texts):
         w.add_text(T0_US + 50_000 + k * 300_000 + (3_000_000 if "EKF" in text else 0), text)
     w.add_messages(F["VER"], {"TimeUS": [T0_US + 50_020], "BT": 10, "BST": 5009, "Maj": 4, "Min": 3, "Pat": 6,
-                              "FWT": 255, "GH": 207_526_300, "FWS": fws, "APJ": 140})  # fmt: skip
+                              "FWT": 255, "GH": 207_526_300, "FWS": fws, "APJ": 140})
 
 
 def build_log(minutes: float, seed: int = 1) -> DataFlashWriter:
@@ -242,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     done = time.perf_counter()
     counts = writer.message_counts()
     print(f"{args.out}: {size} bytes ({size / 1e6:.1f} MB, {size / 2**20:.1f} MiB), "
-          f"{sum(counts.values())} messages")  # fmt: skip
+          f"{sum(counts.values())} messages")
     print(f"built in {built - started:.2f} s, written in {done - built:.2f} s")
     print(" ".join(f"{name}={count}" for name, count in sorted(counts.items())))
     if args.check is not None:

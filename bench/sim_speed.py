@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
                 simulate_flight(out, options)
                 inside.append(time.perf_counter() - started)
             command = [sys.executable, "-m", "app.cli", "simulate", str(out), "--duration",
-                       str(args.minutes * 60), *extra]  # fmt: skip
+                       str(args.minutes * 60), *extra]
             whole = []
             for _ in range(args.runs):
                 started = time.perf_counter()
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
             size_mb = summary.size_bytes / 1e6
             median = statistics.median(inside)
             rows.append(f"| {label} | {size_mb:.1f} | {summary.messages} | {median:.2f} | "
-                        f"{statistics.median(whole):.2f} | {size_mb / median:.0f} |")  # fmt: skip
+                        f"{statistics.median(whole):.2f} | {size_mb / median:.0f} |")
     print(f"{args.minutes:g}-minute flight, median of {args.runs} runs (Python {sys.version.split()[0]})\n")
     print("| case | log MB | messages | in-process s | whole process s | MB/s in-process |")
     print("|---|---:|---:|---:|---:|---:|")

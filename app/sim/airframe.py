@@ -38,7 +38,7 @@ FRAMES: dict[str, Frame] = {
     "hexa": Frame("hexa", 2, "HEXA", (90, -90, -30, 150, 30, -150), (-1, 1, -1, 1, 1, -1)),
     "octo": Frame("octo", 3, "OCTA", (22.5, -157.5, 67.5, 157.5, -22.5, -112.5, -67.5, 112.5),
                   (-1, -1, 1, 1, 1, 1, -1, -1)),
-}  # fmt: skip
+}
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ class Airframe:
         """(rotors, 3) hub positions relative to the centre of gravity."""
         a = np.radians(np.asarray(self.frame.angles_deg))
         pos = np.stack([self.model.arm_m * np.cos(a), self.model.arm_m * np.sin(a),
-                        np.full(a.size, -self.model.hub_height_m)], axis=1)  # fmt: skip
+                        np.full(a.size, -self.model.hub_height_m)], axis=1)
         pos[:, :2] -= np.asarray(self.cg_offset_m)
         return pos
 
@@ -134,7 +134,7 @@ class Airframe:
 def draw_props(rng: np.random.Generator, rotors: int) -> Props:
     """A set of new, balanced props: 0.1-0.4 g*mm each (a well-balanced 10" prop), random angles."""
     return Props(tuple(rng.uniform(0.1, 0.4, rotors).round(3).tolist()),
-                 tuple(rng.uniform(0, 2 * np.pi, rotors).tolist()))  # fmt: skip
+                 tuple(rng.uniform(0, 2 * np.pi, rotors).tolist()))
 
 
 def _vector(rng: np.random.Generator, sigma: float) -> tuple[float, float, float]:
@@ -143,7 +143,7 @@ def _vector(rng: np.random.Generator, sigma: float) -> tuple[float, float, float
 
 
 def _vector_around(rng: np.random.Generator, base: tuple[float, float, float], spread: float
-                   ) -> tuple[float, float, float]:  # fmt: skip
+                   ) -> tuple[float, float, float]:
     x, y, z = (np.asarray(base) * rng.uniform(1 - spread, 1 + spread, 3)).tolist()
     return (x, y, z)
 
@@ -160,7 +160,7 @@ def _imus(rng: np.random.Generator, sample_rate_hz: float) -> tuple[Imu, ...]:
             accel_noise_density=accel_density * scale, gyro_noise_density=gyro_density * scale,
             accel_bias_mps2=_vector(rng, 0.08), gyro_bias_rad_s=_vector(rng, 0.002),
             temperature_c=float(rng.uniform(38, 48)), phase_us=float(rng.uniform(0, 1e6 / sample_rate_hz)),
-        ))  # fmt: skip
+        ))
     return tuple(out)
 
 
@@ -187,7 +187,7 @@ def make_airframe(
         frame_noise_density=_vector_around(rng, (0.06, 0.08, 0.2), 0.2),
         cg_offset_m=(float(rng.normal(0, 0.004)), float(rng.normal(0, 0.003))),
         imus=_imus(rng, sample_rate_hz), props=draw_props(rng, rotors),
-    )  # fmt: skip
+    )
 
 
 def paper_airframe(sample_rate_hz: float = 2000.0) -> Airframe:

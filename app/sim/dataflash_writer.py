@@ -33,7 +33,7 @@ _CHARS: dict[str, tuple[str, float | None]] = {
     "f": ("<f4", None), "d": ("<f8", None), "n": ("S4", None), "N": ("S16", None), "Z": ("S64", None),
     "c": ("<i2", 100.0), "C": ("<u2", 100.0), "e": ("<i4", 100.0), "E": ("<u4", 100.0),
     "L": ("<i4", 1e7), "M": ("u1", None), "q": ("<i8", None), "Q": ("<u8", None),
-}  # fmt: skip
+}
 ARRAY_LEN = 32  # an 'a' field is int16[32]
 
 # The unit and multiplier tables ArduCopter 4.x writes at the start of every log.
@@ -43,11 +43,11 @@ UNITS: dict[str, str] = {
     "m": "m", "n": "m/s", "o": "m/s/s", "O": "degC", "%": "%", "S": "satellites", "s": "s", "q": "rpm",
     "r": "rad", "U": "deglongitude", "u": "ppm", "v": "V", "P": "Pa", "w": "Ohm", "W": "Watt", "X": "W.h",
     "Y": "us", "z": "Hz", "#": "instance",
-}  # fmt: skip
+}
 MULTS: dict[str, float] = {
     "-": 0.0, "?": 1.0, "2": 1e2, "1": 1e1, "0": 1.0, "A": 1e-1, "B": 1e-2, "C": 1e-3, "D": 1e-4,
     "E": 1e-5, "F": 1e-6, "G": 1e-7, "I": 1e-9, "!": 3.6, "/": 3600.0,
-}  # fmt: skip
+}
 
 # pymavlink 2.4.50's recv_msg takes FMTU's first field (TimeUS) for FmtType and crashes when that value is
 # a defined type id, so header messages, which carry the first data time, must not start below 256 us.
@@ -143,7 +143,7 @@ ARDUCOPTER_4_3: dict[str, MessageFormat] = {f.name: f for f in (
     _fmt(180, "EV", "QB", "TimeUS,Id", "s-", "F-"),
     _fmt(185, "ARM", "QBIBB", "TimeUS,ArmState,ArmChecks,Forced,Method", "s----", "F----"),
     _fmt(200, "VER", "QBHBBBBIZH", "TimeUS,BT,BST,Maj,Min,Pat,FWT,GH,FWS,APJ", "s---------", "F---------"),
-)}  # fmt: skip
+)}
 
 
 def _column(where: str, char: str, values: npt.ArrayLike, n: int) -> npt.NDArray[Any]:
@@ -250,7 +250,7 @@ class DataFlashWriter:
         names = list(values)
         default = [float("nan") if defaults is None else defaults.get(k, float("nan")) for k in names]
         self.add_messages(PARM, {"TimeUS": np.full(len(names), time_us, np.uint64), "Name": names,
-                                 "Value": [values[k] for k in names], "Default": default})  # fmt: skip
+                                 "Value": [values[k] for k in names], "Default": default})
 
     def add_param(self, time_us: int, name: str, value: float, default: float = float("nan")) -> None:
         self.add_params(time_us, {name: value}, {name: default})
@@ -278,7 +278,7 @@ class DataFlashWriter:
             (FMTU, len(with_units), {"TimeUS": t0, "FmtType": [f.type_id for f in with_units],
                                      "UnitIds": [f.units for f in with_units],
                                      "MultIds": [f.mults for f in with_units]}),
-        ]  # fmt: skip
+        ]
         blocks = [_Block(fmt.name, np.zeros(n, np.uint64), pack(fmt, cols, n)) for fmt, n, cols in tables]
         return blocks
 

@@ -30,7 +30,7 @@ class FleetSummary:
         scenarios = ", ".join(f"{a['name']} {a['scenario']}" for a in self.truth["airframes"])
         size = sum(f.size_bytes for f in self.flights) / 1e6
         return (f"{self.directory}: {len(self.flights)} flights of {len(self.truth['airframes'])} airframes "
-                f"({size:.0f} MB; {scenarios}), labels in truth.json")  # fmt: skip
+                f"({size:.0f} MB; {scenarios}), labels in truth.json")
 
 
 def _role(index: int) -> str:
@@ -59,7 +59,7 @@ def simulate_fleet(
         airframe = make_airframe("quad", number=index + 1, fleet_seed=seed)
         frames.append({"name": airframe.name, "sysid": airframe.sysid,
                        "board_id": airframe.board_serial.replace(" ", ""),
-                       "frame": f"{airframe.frame.label}/X", "scenario": role})  # fmt: skip
+                       "frame": f"{airframe.frame.label}/X", "scenario": role})
         rotor = int(rng.integers(1, airframe.frame.rotors + 1))
         first_chip = float(rng.uniform(4.0, 8.0))
         day = float(rng.uniform(0, 2))
@@ -82,7 +82,7 @@ def simulate_fleet(
                 start_utc=start.replace(microsecond=0), altitude_m=round(float(rng.uniform(5, 12)), 1),
                 hover_mode=hover_mode, translate=bool(rng.random() < 0.3) and duration_s >= 90,
                 wind_mps=round(float(rng.uniform(0.5, 3.0)), 1),
-            )  # fmt: skip
+            )
             name = f"{airframe.name}_{flight + 1:03d}.bin"
             summary = simulate_flight(out / name, options, airframe)
             summaries.append(summary)
@@ -94,8 +94,8 @@ def simulate_fleet(
                 "prop_imbalance_gmm": list(airframe.props.imbalance_gmm),
                 "hover_windows_s": [[round(a, 2), round(b, 2)] for a, b in summary.hovers_s],
                 "duration_s": summary.duration_s, "model": summary.model,
-            })  # fmt: skip
+            })
     truth = {"generator": "propwatch simulate-fleet", "seed": seed, "imbalance_unit": "g*mm",
-             "airframes": frames, "flights": records}  # fmt: skip
+             "airframes": frames, "flights": records}
     (out / "truth.json").write_text(json.dumps(truth, indent=2) + "\n")
     return FleetSummary(str(out), summaries, truth)

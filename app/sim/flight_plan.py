@@ -111,7 +111,7 @@ def make_plan(
                               f"{np.ceil(minimum):.0f} s (take-off, {need:g} s of hover, landing)")
     heading = float(rng.uniform(0, 2 * np.pi))
     steps = [Step(takeoff, CLIMB_RAMP_S, (0, 0, -CLIMB_MPS)),
-             Step(takeoff + altitude_m / CLIMB_MPS, CLIMB_RAMP_S, (0, 0, CLIMB_MPS))]  # fmt: skip
+             Step(takeoff + altitude_m / CLIMB_MPS, CLIMB_RAMP_S, (0, 0, CLIMB_MPS))]
     if translate:
         first = hover_total / 2
         leg_start = climb_end + first
@@ -137,4 +137,4 @@ def make_plan(
         events=((arm, EV_ARMED), (spool + 0.1, EV_AUTO_ARMED), (takeoff + 0.3, EV_NOT_LANDED),
                 (takeoff + 6.0, EV_EKF_YAW_RESET), (maybe, EV_LAND_COMPLETE_MAYBE),
                 (complete, EV_LAND_COMPLETE), (complete, EV_DISARMED)),
-    )  # fmt: skip
+    )

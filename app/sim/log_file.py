@@ -35,7 +35,7 @@ def _params(ctx: LogContext) -> tuple[dict[str, float], dict[str, float]]:
         "MOT_SPIN_ARM": 0.1, "MOT_SPIN_MIN": 0.15, "MOT_SPIN_MAX": 0.95, "MOT_PWM_MIN": 1000,
         "MOT_PWM_MAX": 2000, "BATT_MONITOR": 4, "BATT_CAPACITY": a.model.capacity_mah, "ARMING_CHECK": 1,
         "DISARM_DELAY": 10, "LAND_SPEED": 50, "PILOT_SPEED_UP": 250, "LOIT_SPEED": 1250,
-    }  # fmt: skip
+    }
     defaults: dict[str, float] = {
         "SYSID_THISMAV": 1, "FRAME_CLASS": 0, "FRAME_TYPE": 1, "SCHED_LOOP_RATE": 400,
         "LOG_BITMASK": LOG_BITMASK_DEFAULT, "LOG_DISARMED": 0, "INS_ACCEL_FILTER": 20, "INS_GYRO_FILTER": 20,
@@ -44,7 +44,7 @@ def _params(ctx: LogContext) -> tuple[dict[str, float], dict[str, float]]:
         "MOT_HOVER_LEARN": 2, "MOT_THST_EXPO": 0.65, "MOT_SPIN_ARM": 0.1, "MOT_SPIN_MIN": 0.15,
         "MOT_SPIN_MAX": 0.95, "MOT_PWM_MIN": 0, "MOT_PWM_MAX": 0, "BATT_MONITOR": 0, "BATT_CAPACITY": 3300,
         "ARMING_CHECK": 1, "DISARM_DELAY": 10, "LAND_SPEED": 50, "PILOT_SPEED_UP": 250, "LOIT_SPEED": 1250,
-    }  # fmt: skip
+    }
     return values, defaults
 
 
@@ -55,7 +55,7 @@ def _texts(ctx: LogContext) -> list[tuple[float, str]]:
             "RC Protocol: SBUS", "New mission", "New rally", "New fence", f"Frame: {a.frame.label}/X"]
     out = [(0.06 + 1e-5 * k, text) for k, text in enumerate(boot)]
     out += [(0.3, "GPS 1: detected as u-blox at 230400 baud"),
-            (0.31, "u-blox 1 HW: 00190000 SW: EXT CORE 1.00 (61b2dd)")]  # fmt: skip
+            (0.31, "u-blox 1 HW: 00190000 SW: EXT CORE 1.00 (61b2dd)")]
     ekf = plan.gps_fix_s + 2.5
     yaw_reset = next(t for t, ev in plan.events if ev == EV_EKF_YAW_RESET)
     for c in range(EKF_CORES):
@@ -74,14 +74,14 @@ def build_log(ctx: LogContext) -> DataFlashWriter:
         w.add_text(int(ctx.us(t)), text)
     w.add_messages(F["VER"], {"TimeUS": ctx.us(np.array([0.06])), "BT": BOARD_TYPE, "BST": BOARD_SUBTYPE,
                               "Maj": 4, "Min": 3, "Pat": 6, "FWT": 255, "GH": GIT_HASH, "FWS": FIRMWARE,
-                              "APJ": APJ_ID})  # fmt: skip
+                              "APJ": APJ_ID})
     modes = np.array(ctx.plan.modes)
     mode_t = np.maximum(modes[:, 0], 0.0601)  # the startup MODE follows the boot messages
     w.add_messages(F["MODE"], {"TimeUS": ctx.us(mode_t), "Mode": modes[:, 1].astype(np.int64),
                                "ModeNum": modes[:, 1].astype(np.int64), "Rsn": modes[:, 2].astype(np.int64)})
     arm = np.array([ctx.plan.arm_s, ctx.plan.disarm_s])
     w.add_messages(F["ARM"], {"TimeUS": ctx.us(arm), "ArmState": [1, 0], "ArmChecks": [1, 0], "Forced": 0,
-                              "Method": [ARM_METHOD_RUDDER, ARM_METHOD_LANDED]})  # fmt: skip
+                              "Method": [ARM_METHOD_RUDDER, ARM_METHOD_LANDED]})
     events = np.array(ctx.plan.events)
     w.add_messages(F["EV"], {"TimeUS": ctx.us(events[:, 0], 4), "Id": events[:, 1].astype(np.int64)})
     add_imu(w, ctx)

@@ -47,7 +47,7 @@ def add_imu(w: DataFlashWriter, ctx: LogContext) -> None:
         "AccX": acc[..., 0].ravel(), "AccY": acc[..., 1].ravel(), "AccZ": acc[..., 2].ravel(),
         "EG": 0, "EA": 0, "T": temp.ravel(), "GH": 1, "AH": 1,
         "GHz": np.tile(np.rint(4 * rate), ticks.size), "AHz": np.tile(np.rint(2 * rate), ticks.size),
-    })  # fmt: skip
+    })
 
 
 def add_vibe(w: DataFlashWriter, ctx: LogContext) -> None:
@@ -55,7 +55,7 @@ def add_vibe(w: DataFlashWriter, ctx: LogContext) -> None:
     for i in range(len(ctx.airframe.imus)):
         vibe = ctx.chain.vibe(i, t)
         w.add_messages(F["VIBE"], {"TimeUS": ctx.us(t, 600 + i), "IMU": i, "VibeX": vibe[:, 0],
-                                   "VibeY": vibe[:, 1], "VibeZ": vibe[:, 2], "Clip": 0})  # fmt: skip
+                                   "VibeY": vibe[:, 1], "VibeZ": vibe[:, 2], "Clip": 0})
 
 
 def _batch_sequence(count: int, mask: int, instances: int) -> tuple[I64, I64]:
@@ -105,7 +105,7 @@ def add_batches(w: DataFlashWriter, ctx: LogContext, mask: int = 1) -> None:
     seq = np.arange(count) % 65536
     w.add_messages(F["ISBH"], {"TimeUS": ctx.us(heads_s), "N": seq, "type": kinds, "instance": owners,
                                "mul": [BATCH_MUL[k] for k in kinds.tolist()], "smp_cnt": BATCH_COUNT,
-                               "SampleUS": sample_us, "smp_rate": rates})  # fmt: skip
+                               "SampleUS": sample_us, "smp_rate": rates})
     row = np.arange(BATCH_ROWS)
     rows_us = ctx.us(heads_s)[:, None] + 5 + (row * row_us).astype(np.uint64)
 
@@ -115,7 +115,7 @@ def add_batches(w: DataFlashWriter, ctx: LogContext, mask: int = 1) -> None:
 
     w.add_messages(F["ISBD"], {"TimeUS": rows_us.ravel(), "N": np.repeat(seq, BATCH_ROWS),
                                "seqno": np.tile(row, count), "x": packed(x), "y": packed(y),
-                               "z": packed(z)})  # fmt: skip
+                               "z": packed(z)})
 
 
 def add_raw(w: DataFlashWriter, ctx: LogContext) -> None:
@@ -128,6 +128,6 @@ def add_raw(w: DataFlashWriter, ctx: LogContext) -> None:
         sample_us = ctx.us(t_s)
         read_us = (np.ceil(sample_us / 1000) * 1000 + 40 + 3 * i).astype(np.uint64)
         for fmt, values, cols in ((F["ACC"], accel, ("AccX", "AccY", "AccZ")),
-                                  (F["GYR"], gyro, ("GyrX", "GyrY", "GyrZ"))):  # fmt: skip
+                                  (F["GYR"], gyro, ("GyrX", "GyrY", "GyrZ"))):
             w.add_messages(fmt, {"TimeUS": read_us, "I": i, "SampleUS": sample_us,
-                                 **{c: values[:, k] for k, c in enumerate(cols)}})  # fmt: skip
+                                 **{c: values[:, k] for k, c in enumerate(cols)}})

@@ -29,7 +29,7 @@ def add_attitude(w: DataFlashWriter, ctx: LogContext) -> None:
     w.add_messages(F["ATT"], {"TimeUS": ctx.us(t, 120), "DesRoll": want[:, 0], "Roll": euler[:, 0],
                               "DesPitch": want[:, 1], "Pitch": euler[:, 1], "DesYaw": want[:, 2] % 360,
                               "Yaw": euler[:, 2] % 360, "ErrRP": 0.02 + 0.01 * ctx.rng.random(t.size),
-                              "ErrYaw": 0.03 + 0.01 * ctx.rng.random(t.size), "AEKF": 3})  # fmt: skip
+                              "ErrYaw": 0.03 + 0.01 * ctx.rng.random(t.size), "AEKF": 3})
 
 
 def add_control(w: DataFlashWriter, ctx: LogContext) -> None:
@@ -48,7 +48,7 @@ def add_control(w: DataFlashWriter, ctx: LogContext) -> None:
         "DSAlt": np.nan, "SAlt": 0.0, "TAlt": np.nan,
         "DCRt": np.rint(-100 * planned_vel[:, 2]),
         "CRt": np.rint(-100 * ctx.grid(ctx.state.vel_ned[:, 2], t)),
-    })  # fmt: skip
+    })
 
 
 def add_ekf(w: DataFlashWriter, ctx: LogContext) -> None:
@@ -68,7 +68,7 @@ def add_ekf(w: DataFlashWriter, ctx: LogContext) -> None:
             "dPD": vel[:, 2] + dv[:, 2], "PN": pos[:, 0] + dp[:, 0], "PE": pos[:, 1] + dp[:, 1],
             "PD": pos[:, 2] + dp[:, 2], "GX": gyro_bias[0], "GY": gyro_bias[1], "GZ": gyro_bias[2],
             "OH": 0.0,
-        })  # fmt: skip
+        })
 
 
 def add_motors_and_battery(w: DataFlashWriter, ctx: LogContext) -> None:
@@ -95,7 +95,7 @@ def add_motors_and_battery(w: DataFlashWriter, ctx: LogContext) -> None:
         "Curr": ctx.grid(current, t), "CurrTot": 1000 * ctx.grid(used_ah, t),
         "EnrgTot": ctx.grid(energy_wh, t),
         "Temp": 0.0, "Res": resistance, "RemPct": np.rint(ctx.grid(remaining, t)),
-    })  # fmt: skip
+    })
 
 
 def add_gps(w: DataFlashWriter, ctx: LogContext) -> None:
@@ -119,5 +119,5 @@ def add_gps(w: DataFlashWriter, ctx: LogContext) -> None:
         "Alt": np.where(fixed, alt0 - pos[:, 2], 0.0), "Spd": np.where(fixed, speed, 0.0),
         "GCrs": np.where(fixed, np.degrees(np.arctan2(vel[:, 1], vel[:, 0])) % 360, 0.0),
         "VZ": np.where(fixed, vel[:, 2], 0.0), "Yaw": 0.0, "U": 1,
-    })  # fmt: skip
+    })
 

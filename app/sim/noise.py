@@ -31,7 +31,7 @@ def fast_length(n: int) -> int:
 
 
 def colored(rng: np.random.Generator, n: int, rate_hz: float, psd: Psd, channels: int = 1,
-            dtype: type[np.floating] = np.float64) -> F64:  # fmt: skip
+            dtype: type[np.floating] = np.float64) -> F64:
     """(n, channels) stationary Gaussian samples at ``rate_hz`` whose spectrum is ``psd``.
 
     Drawn directly in the frequency domain (the transform of white noise is complex Gaussian) on a

@@ -45,7 +45,7 @@ class PaperModel:
         return out
 
     def accel(self, rng: np.random.Generator, t_s: F64, thrust_n: F64, hover_starts_s: tuple[float, ...]
-              ) -> F64:  # fmt: skip
+              ) -> F64:
         """(n, 3) accelerometer readings at ``t_s`` for the rotors' total thrust ``thrust_n``."""
         n = t_s.size
         s_a, f_d = bounded_normal(rng, (n, 3), 1.0, LIMIT), bounded_normal(rng, (n, 3), 1.0, LIMIT)

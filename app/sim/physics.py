@@ -63,7 +63,7 @@ def ned_to_body(euler: F64, v: F64) -> F64:
         cp * cy * x + cp * sy * y - sp * z,
         (sr * sp * cy - cr * sy) * x + (sr * sp * sy + cr * cy) * y + sr * cp * z,
         (cr * sp * cy + sr * sy) * x + (cr * sp * sy - sr * cy) * y + cr * cp * z,
-    ], axis=1)  # fmt: skip
+    ], axis=1)
 
 
 def _smooth_gate(t: F64, on_s: float, off_s: float, ramp_s: float) -> F64:
@@ -142,7 +142,7 @@ def fly(airframe: Airframe, plan: FlightPlan, wind: Wind, rng: np.random.Generat
     roll_air, pitch_air = _attitude(force / thrust_air[:, None], yaw)
     ground = np.radians(rng.normal(0, 1.0, 2))  # the spot it stands on is never level
     desired = np.stack([air * roll_air + (1 - air) * ground[0],
-                        air * pitch_air + (1 - air) * ground[1], yaw], axis=1)  # fmt: skip
+                        air * pitch_air + (1 - air) * ground[1], yaw], axis=1)
     # the attitude loop's error: tenths of a degree, faster in roll and pitch than in (weak) yaw
     level = 1.0 + wind.gust_mps
     tilt_error = colored(rng, n, GRID_HZ, lowpass_psd(np.radians(0.22) * level, 4.0, order=3), 2)
@@ -153,7 +153,7 @@ def fly(airframe: Airframe, plan: FlightPlan, wind: Wind, rng: np.random.Generat
     (cr, cp), (sr, sp) = np.cos(euler[:, :2]).T, np.sin(euler[:, :2]).T
     rates = np.stack([deuler[:, 0] - deuler[:, 2] * sp,
                       deuler[:, 1] * cr + deuler[:, 2] * sr * cp,
-                      -deuler[:, 1] * sr + deuler[:, 2] * cr * cp], axis=1)  # fmt: skip
+                      -deuler[:, 1] * sr + deuler[:, 2] * cr * cp], axis=1)
     ang_acc = np.gradient(rates, 1.0 / GRID_HZ, axis=0)
 
     t_max = airframe.kf * airframe.model.omega_max_rad_s**2  # one rotor's full thrust
@@ -191,4 +191,4 @@ def fly(airframe: Airframe, plan: FlightPlan, wind: Wind, rng: np.random.Generat
     throttle = np.where(t >= plan.spool_s, thrust / (rotors * t_max), 0.0) * idle
     power = airframe.model.power_w_per_n15 * (rotor_thrust**1.5).sum(axis=1)
     return FlightState(t, pos, vel, euler, desired, rates, ang_acc, specific, rotor_thrust, omega, phase, pwm,
-                       throttle, power)  # fmt: skip
+                       throttle, power)

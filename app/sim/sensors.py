@@ -91,7 +91,7 @@ class SensorChain:
     """Accelerometer and gyro values of every IMU of one simulated flight, filtered or raw."""
 
     def __init__(self, state: FlightState, airframe: Airframe, plan: FlightPlan, damage: Damage | None,
-                 paper: PaperModel | None, rng: np.random.Generator) -> None:  # fmt: skip
+                 paper: PaperModel | None, rng: np.random.Generator) -> None:
         self.state, self.airframe, self.plan, self.paper, self.rng = state, airframe, plan, paper, rng
         self.sample_hz = float(np.mean([imu.rate_hz for imu in airframe.imus]))
         self.lpf = LowPass2p(airframe.imu_filter_hz, self.sample_hz)
@@ -119,7 +119,7 @@ class SensorChain:
     def _rotors(self) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
         """Rotor angle (mod 2 pi) and speed on the grid, rotor-major (rotors, n) for fast row access."""
         return (np.ascontiguousarray(np.mod(self.state.phase_rad, 2 * np.pi).T, np.float32),
-                np.ascontiguousarray(self.state.omega_rad_s.T, np.float32))  # fmt: skip
+                np.ascontiguousarray(self.state.omega_rad_s.T, np.float32))
 
     def _envelope(self, filtered: bool) -> npt.NDArray[np.float32]:
         """(2 harmonics, 2, rotors, n): omega^2 H(h f) on the grid, real and imaginary part; H is the
@@ -198,7 +198,7 @@ class SensorChain:
         """Raw sensor samples before any filter (batch sampler, raw IMU logging), quantised and clipped."""
         imu = self.airframe.imus[instance]
         slow_grid = np.hstack([self.state.specific_force + self._lever(instance), self.state.rates_rad_s,
-                               self.frame_level])  # fmt: skip
+                               self.frame_level])
         density = np.asarray(self.airframe.frame_noise_density) * imu.vibration_gain
         accel, gyro = np.empty((t_s.size, 3)), np.empty((t_s.size, 3))
         for start in range(0, t_s.size, LINE_CHUNK):

@@ -119,16 +119,16 @@ def simulate_flight(
     streams = np.random.SeedSequence([options.seed, 0xF17E]).spawn(4)
     plan_rng, wind_rng, flight_rng, log_rng = (np.random.default_rng(s) for s in streams)
     plan = make_plan(plan_rng, options.duration_s, altitude_m=options.altitude_m,
-                     hover_mode=options.hover_mode, translate=options.translate)  # fmt: skip
+                     hover_mode=options.hover_mode, translate=options.translate)
     wind = Wind(options.wind_mps * wind_rng.uniform(0.7, 1.0), wind_rng.uniform(0, 2 * np.pi),
-                0.15 + 0.2 * options.wind_mps * wind_rng.uniform(0.7, 1.0))  # fmt: skip
+                0.15 + 0.2 * options.wind_mps * wind_rng.uniform(0.7, 1.0))
     damage = Damage(options.rotor, options.imbalance_gmm, float(flight_rng.uniform(0, 2 * np.pi)))
     state = fly(airframe, plan, wind, flight_rng)
     paper = PaperModel(faulty=options.imbalance_gmm > 0) if options.model == "paper" else None
     chain = SensorChain(state, airframe, plan, damage, paper, flight_rng)
     boot_us = int(2_500_000 + log_rng.integers(0, 1_000_000))
     ctx = LogContext(airframe, plan, state, chain, log_rng, boot_us, options.start_utc, options.imu_rate_hz,
-                     options.batch, options.raw_imu)  # fmt: skip
+                     options.batch, options.raw_imu)
     writer = build_log(ctx)
     size = writer.write(path)
     first = plan.hovers[0]

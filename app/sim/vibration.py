@@ -53,7 +53,7 @@ def imbalance_kgm(airframe: Airframe, damage: Damage | None) -> C128:
 
 
 def vibration_at(airframe: Airframe, damage: Damage | None, imu_position_m: tuple[float, float, float]
-                 ) -> Vibration:  # fmt: skip
+                 ) -> Vibration:
     """The rotor vibration an IMU at ``imu_position_m`` (body, from the centre of gravity) feels."""
     spin = -np.asarray(airframe.frame.yaw_factors, np.float64)  # +1: clockwise seen from above
     tilt = np.asarray(airframe.disk_tilt_rad)

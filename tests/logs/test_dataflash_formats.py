@@ -47,7 +47,7 @@ def test_every_format_character_decodes_as_pymavlink_does(tmp_path: Path) -> Non
         "e": rng.uniform(-2e7, 2e7, n), "E": rng.uniform(0, 4e7, n),
         "L": rng.uniform(-90, 90, n), "M": rng.integers(0, 100, n),
         "q": rng.integers(-2**62, 2**62, n), "g": rng.normal(0, 10, n),
-    }  # fmt: skip
+    }
     for fmt in EVERY_CHAR:
         writer.add_messages(fmt, {c: values[c] for c in fmt.column_names})
     path = tmp_path / "every.bin"

@@ -14,7 +14,7 @@ from app.logs import read_log
 def test_simulate_writes_the_log_and_says_so(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "flight.bin"
     code = main(["simulate", str(out), "--imbalance", "6", "--rotor", "3", "--seed", "2", "--duration", "50",
-                 "--imu-rate", "100", "--start", "2025-01-02T03:04:05Z", "--batch"])  # fmt: skip
+                 "--imu-rate", "100", "--start", "2025-01-02T03:04:05Z", "--batch"])
     printed = capsys.readouterr()
     assert code == 0 and printed.err == ""
     assert printed.out.count("\n") == 1 and printed.out.startswith(f"{out}: ")
@@ -30,9 +30,9 @@ def test_simulate_writes_the_log_and_says_so(tmp_path: Path, capsys: pytest.Capt
     [(["--duration", "20"], "too short"), (["--rotor", "5"], "motors 1..4"), (["--imbalance", "-1"], ">= 0"),
      (["--mass", "6"], "to hover"), (["--imbalance", "5000"], "16 g"),
      (["--model", "paper", "--frame", "hexa"], "the paper's quad")],
-)  # fmt: skip
+)
 def test_unusable_settings_exit_1_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                                args: list[str], message: str) -> None:  # fmt: skip
+                                                args: list[str], message: str) -> None:
     assert main(["simulate", str(tmp_path / "x.bin"), *args]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("propwatch: ") and message in err
@@ -53,7 +53,7 @@ def test_usage_errors_exit_2(tmp_path: Path, args: list[str]) -> None:
 def test_simulate_fleet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = tmp_path / "fleet"
     assert main(["simulate-fleet", str(folder), "--airframes", "2", "--flights", "2", "--seed", "1",
-                 "--duration", "60"]) == 0  # fmt: skip
+                 "--duration", "60"]) == 0
     out = capsys.readouterr().out
     assert out.count("\n") == 1 and "4 flights of 2 airframes" in out
     truth = json.loads((folder / "truth.json").read_text())

@@ -52,7 +52,7 @@ def _sample_columns(seed: int = 3) -> dict[str, dict[str, Any]]:
                  **{k: rng.integers(-32768, 32768, (2, 32)) for k in ("x", "y", "z")}},
         "VER": {"TimeUS": np.array([T0_US]), "BT": 10, "BST": 5009, "Maj": 4, "Min": 3, "Pat": 6,
                 "FWT": 255, "GH": 207_526_300, "FWS": "ArduCopter V4.3.6 (0c5e999c)", "APJ": 140},
-    }  # fmt: skip
+    }
 
 
 PARAMS = {"INS_LOG_BAT_MASK": 1.0, "INS_LOG_BAT_CNT": 1024.0, "MOT_THST_HOVER": 0.3125}
@@ -226,11 +226,11 @@ def test_big_blocks_in_and_out_of_time_order(tmp_path: Path) -> None:
     writer = DataFlashWriter()
     writer.add_messages(F["IMU"], {"TimeUS": t_imu, "I": 0, **{c: rng.normal(0, 1, n_imu) for c in (
         "GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ")}, "EG": 0, "EA": 0, "T": 40.0, "GH": 1, "AH": 1,
-        "GHz": 8000, "AHz": 4000})  # fmt: skip
+        "GHz": 8000, "AHz": 4000})
     roll = rng.uniform(-30, 30, n_att).round(2)
     writer.add_messages(F["ATT"], {"TimeUS": t_att, "DesRoll": 0.0, "Roll": roll, "DesPitch": 0.0,
                                    "Pitch": 0.0, "DesYaw": 0.0, "Yaw": 0.0, "ErrRP": 0.0, "ErrYaw": 0.0,
-                                   "AEKF": 3})  # fmt: skip
+                                   "AEKF": 3})
     writer.add_text(T0_US + 1, "between")
     writer.write(tmp_path / "big.bin")
     _, messages = _read_all(tmp_path / "big.bin")

@@ -20,7 +20,7 @@ SETTLE_S = 3.0  # the rules' 2 s settle after a mode change, plus the climb's la
      {"duration_s": 60.0, "imu_rate_hz": 25, "hover_mode": "poshold", "seed": 4},
      {"duration_s": 70.0, "altitude_m": 14.0, "frame": "hexa", "wind_mps": 2.5, "seed": 5}],
     ids=["loiter", "two-hovers", "poshold-25hz", "hexa-14m"],
-)  # fmt: skip
+)
 def test_windows_match_the_planned_hovers(fly: Callable[..., Flight], options: dict[str, Any]) -> None:
     flight = fly(**options)
     windows = hover_windows(read_log(flight.path))

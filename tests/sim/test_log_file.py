@@ -22,11 +22,11 @@ def _rate_hz(messages: list[Any]) -> float:
 
 
 def test_pymavlink_reads_every_byte_without_bad_data(standard: Flight, standard_messages: dict[str, list[Any]]
-                                                     ) -> None:  # fmt: skip
+                                                     ) -> None:
     assert "BAD_DATA" not in standard_messages
     assert sum(len(v) for v in standard_messages.values()) == standard.summary.messages
     expected = {"FMT", "UNIT", "MULT", "FMTU", "PARM", "MSG", "VER", "MODE", "ARM", "EV", "IMU", "VIBE",
-                "ATT", "CTUN", "XKF1", "RCOU", "BAT", "GPS", "ISBH", "ISBD"}  # fmt: skip
+                "ATT", "CTUN", "XKF1", "RCOU", "BAT", "GPS", "ISBH", "ISBD"}
     assert set(standard_messages) == expected
 
 
@@ -36,7 +36,7 @@ def test_pymavlink_reads_every_byte_without_bad_data(standard: Flight, standard_
      {"duration_s": 60.0, "frame": "octo", "imu_rate_hz": 25},
      {"duration_s": 60.0, "model": "paper", "imbalance_gmm": 1.0, "batch": True}],
     ids=["raw-imu", "octo-25hz", "paper"],
-)  # fmt: skip
+)
 def test_other_variants_read_cleanly(fly: Callable[..., Flight], options: dict[str, Any]) -> None:
     flight = fly(**options)
     messages, noise, offset = parse(flight.path)
@@ -121,7 +121,7 @@ def test_gps_gives_the_flight_its_utc_time(fly: Callable[..., Flight]) -> None:
 
 
 @pytest.mark.parametrize(("frame", "label", "frame_class", "rotors"),
-                         [("hexa", "HEXA/X", 2, 6), ("octo", "OCTA/X", 3, 8)])  # fmt: skip
+                         [("hexa", "HEXA/X", 2, 6), ("octo", "OCTA/X", 3, 8)])
 def test_frames(fly: Callable[..., Flight], frame: str, label: str, frame_class: int, rotors: int) -> None:
     flight = fly(duration_s=50.0, frame=frame)
     log = read_log(flight.path)

@@ -16,7 +16,7 @@ def _column(messages: list[Any], *names: str) -> np.ndarray:
 
 
 def test_imu_accel_and_time_of_every_instance_equal(standard: Flight, standard_messages: dict[str, list[Any]]
-                                                    ) -> None:  # fmt: skip
+                                                    ) -> None:
     log = read_log(standard.path)
     imu = [s for s in log.accel if s.source == "IMU"]
     assert [s.instance for s in imu] == [0, 1, 2]
@@ -38,7 +38,7 @@ def test_batch_samples_equal_pymavlink_divided_by_mul(standard: Flight,
     expected = np.concatenate([
         np.stack([np.concatenate([getattr(r, axis) for r in rows[h.N]]) for axis in "xyz"], 1) / h.mul
         for h in heads
-    ])  # fmt: skip
+    ])
     np.testing.assert_array_equal(batch.accel_mps2, expected)
     assert batch.rate_hz == pytest.approx(heads[0].smp_rate, rel=1e-3)
 

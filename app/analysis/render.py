@@ -1,0 +1,93 @@
+"""PNG snowflakes for people: one axis of a flight beside the baseline's reference, with its score.
+
+Layout (pixels): a label row of HEADER_PX, then the flight's panel and the baseline's panel of PANEL_PX
+each, a SEPARATOR_PX grey bar between them and their labels, then a FOOTER_PX row with the axis, the
+similarity vs the threshold and the axis verdict in the verdict's colour. Dots are dark on white.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from app.analysis.pipeline import Baseline, FlightResult
+from app.errors import AnalysisError
+
+U8 = npt.NDArray[np.uint8]
+BGR = tuple[int, int, int]
+
+PANEL_PX = 256
+SEPARATOR_PX = 2
+HEADER_PX = 22
+FOOTER_PX = 26
+WIDTH_PX = 2 * PANEL_PX + SEPARATOR_PX
+HEIGHT_PX = HEADER_PX + PANEL_PX + FOOTER_PX
+DOT_GREY = 32
+SEPARATOR_BGR: BGR = (170, 170, 170)
+LABEL_BGR: BGR = (60, 60, 60)
+VERDICT_BGR: dict[str, BGR] = {"healthy": (0, 150, 0), "suspect": (0, 140, 255), "fault": (0, 0, 210)}
+_FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+
+def panel(binary: U8) -> U8:
+    """A binary matrix (1 = dot) as a PANEL_PX square BGR image, each cell a block of equal pixels."""
+    scaled = cv2.resize(binary, (PANEL_PX, PANEL_PX), interpolation=cv2.INTER_NEAREST)
+    grey = np.where(np.asarray(scaled) > 0, DOT_GREY, 255).astype(np.uint8)
+    return np.repeat(grey[:, :, None], 3, axis=2)
+
+
+def _text(image: U8, text: str, x: int, y: int, colour: BGR, scale: float = 0.45) -> None:
+    cv2.putText(image, text, (x, y), _FONT, scale, colour, 1, cv2.LINE_AA)
+
+
+def render_axis(result: FlightResult, baseline: Baseline, axis: str) -> U8:
+    """The BGR image (HEIGHT_PX, WIDTH_PX, 3) of one axis; AnalysisError when the axis was not scored."""
+    if axis not in result.binaries or axis not in result.axes or axis not in baseline.axes:
+        raise AnalysisError(f"{Path(result.file).name} has no snowflake for axis {axis}: {result.reason}")
+    score = result.axes[axis]
+    image = np.full((HEIGHT_PX, WIDTH_PX, 3), 255, np.uint8)
+    right = PANEL_PX + SEPARATOR_PX
+    image[HEADER_PX : HEADER_PX + PANEL_PX, :PANEL_PX] = panel(result.binaries[axis])
+    image[: HEADER_PX + PANEL_PX, PANEL_PX:right] = SEPARATOR_BGR
+    image[HEADER_PX : HEADER_PX + PANEL_PX, right:] = panel(baseline.axes[axis].reference)
+    _text(image, "this flight", 6, HEADER_PX - 6, LABEL_BGR)
+    _text(image, "baseline", right + 6, HEADER_PX - 6, LABEL_BGR)
+    verdict = score.verdict
+    line = f"axis {axis}: similarity {score.similarity:.3f} vs threshold {score.threshold:.3f} - {verdict}"
+    _text(image, line, 6, HEADER_PX + PANEL_PX + 18, VERDICT_BGR.get(verdict, LABEL_BGR))
+    return image
+
+
+def render_axis_png(result: FlightResult, baseline: Baseline, axis: str) -> bytes:
+    """The PNG bytes of render_axis, ready to store or serve."""
+    ok, buffer = cv2.imencode(".png", render_axis(result, baseline, axis))
+    if not ok:
+        raise AnalysisError(f"OpenCV could not encode the {axis} snowflake as PNG")
+    return bytes(np.asarray(buffer).tobytes())
+
+
+def safe_stem(file: str) -> str:
+    """A file-name stem safe to join to a directory: no separators, no leading dot, never empty."""
+    name = re.split(r"[\\/]", file)[-1]
+    stem = name.rsplit(".", 1)[0] if "." in name.lstrip(".") else name
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", stem).lstrip(".")[:100]
+    return cleaned or "flight"
+
+
+def write_pngs(result: FlightResult, baseline: Baseline, out_dir: str | Path) -> list[Path]:
+    """Write ``<stem>_<axis>.png`` for every scored axis (none for an unscored flight); their paths."""
+    if not result.binaries:
+        return []
+    directory = Path(out_dir)
+    directory.mkdir(parents=True, exist_ok=True)
+    stem = safe_stem(result.file)
+    written = []
+    for axis in result.binaries:
+        path = directory / f"{stem}_{axis}.png"
+        path.write_bytes(render_axis_png(result, baseline, axis))
+        written.append(path)
+    return written

@@ -1,0 +1,139 @@
+"""`propwatch analyze`: flights scored against a baseline, as the JSON of DESIGN.md or as text for people.
+
+The dict builders here are the one place that shape the ``analyze --json`` document; the REST API
+returns ``analysis_report(baseline, [one_flight])`` for a single log.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from app.analysis import ENGINE_VERSION
+from app.analysis.pipeline import AnalysisConfig, Baseline, FlightResult, analyze_flight, build_baseline
+from app.errors import AnalysisError, LogFormatError
+from app.logs import read_log
+
+AnalysisMode = Literal["paper", "baseline"]
+Status = Literal["ok", "no_hover", "unreadable"]
+MODES: tuple[AnalysisMode, ...] = ("paper", "baseline")
+
+
+@dataclass(frozen=True)
+class FlightOutcome:
+    """One flight given on the command line: its result, or why it could not be read."""
+
+    path: str
+    result: FlightResult | None = None
+    error: str | None = None
+
+    @property
+    def status(self) -> Status:
+        if self.result is None:
+            return "unreadable"
+        return "ok" if self.result.axes else "no_hover"
+
+    @property
+    def reason(self) -> str:
+        return self.result.reason if self.result is not None else self.error or "unreadable"
+
+
+def load_baseline(paths: Sequence[str | Path], mode: AnalysisMode | None = None) -> Baseline:
+    """A baseline from healthy logs: LogFormatError if one is unreadable, AnalysisError if too short."""
+    logs = []
+    for path in paths:
+        try:
+            logs.append(read_log(path))
+        except LogFormatError as err:
+            raise LogFormatError(f"baseline {Path(path).name}: {err}") from None
+    return build_baseline(logs, AnalysisConfig() if mode is None else AnalysisConfig(mode=mode))
+
+
+def score_flight(path: str | Path, baseline: Baseline) -> FlightOutcome:
+    """Score one log; an unreadable one is an outcome too, so the other flights still get scored."""
+    try:
+        log = read_log(path)
+    except LogFormatError as err:
+        return FlightOutcome(str(path), error=str(err))
+    return FlightOutcome(str(path), analyze_flight(log, baseline))
+
+
+def _number(value: float, what: str) -> float:
+    # The document is dumped with allow_nan=False: name the culprit instead of a bare ValueError.
+    number = float(value)
+    if not math.isfinite(number):
+        raise AnalysisError(f"the analysis produced a non-finite {what}")
+    return round(number, 6)
+
+
+def engine_dict(config: AnalysisConfig) -> dict[str, Any]:
+    sdp = config.sdp
+    return {"version": ENGINE_VERSION, "mode": config.mode, "lag": sdp.lag,
+            "delta_deg": float(sdp.delta_deg), "arms": sdp.arms, "image_px": sdp.image_px}
+
+
+def baseline_dict(baseline: Baseline) -> dict[str, Any]:
+    axes = {
+        axis: {
+            "healthy_mean": _number(ref.healthy_mean, f"healthy mean ({axis})"),
+            "healthy_std": _number(ref.healthy_std, f"healthy std ({axis})"),
+            "threshold": _number(ref.threshold, f"threshold ({axis})"),
+        }
+        for axis, ref in baseline.axes.items()
+    }
+    return {"files": [Path(f).name for f in baseline.files], "axes": axes}
+
+
+def flight_dict(outcome: FlightOutcome) -> dict[str, Any]:
+    result = outcome.result
+    windows = result.windows if result is not None else []
+    scores = result.axes if result is not None else {}
+    axes = {
+        axis: {
+            # Pearson r is clipped at 0 upstream; the clip at 1 only absorbs float rounding.
+            "similarity": min(1.0, max(0.0, _number(score.similarity, f"similarity ({axis})"))),
+            "threshold": _number(score.threshold, f"threshold ({axis})"),
+            "verdict": score.verdict,
+        }
+        for axis, score in scores.items()
+    }
+    return {
+        "file": Path(outcome.path).name,
+        "status": outcome.status,
+        "error": outcome.error,
+        "hover_windows": [{"start_s": round(w.start_s, 3), "end_s": round(w.end_s, 3)} for w in windows],
+        "axes": axes,
+        "verdict": result.verdict if result is not None else "unknown",
+    }
+
+
+def analysis_report(baseline: Baseline, outcomes: Sequence[FlightOutcome]) -> dict[str, Any]:
+    """The ``analyze --json`` document."""
+    return {
+        "engine": engine_dict(baseline.config),
+        "baseline": baseline_dict(baseline),
+        "flights": [flight_dict(o) for o in outcomes],
+    }
+
+
+def format_text(report: dict[str, Any], reasons: Sequence[str]) -> str:
+    """One line per flight: verdict, file, similarity/threshold per axis, and the reason."""
+    engine, base = report["engine"], report["baseline"]
+    thresholds = "  ".join(f"{a} {v['threshold']:.3f}" for a, v in base["axes"].items())
+    lines = [
+        f"baseline {', '.join(base['files'])} (mode {engine['mode']}, engine {engine['version']})",
+        f"  thresholds  {thresholds}",
+    ]
+    width = max((len(f["file"]) for f in report["flights"]), default=0)
+    for flight, reason in zip(report["flights"], reasons, strict=True):
+        if flight["status"] == "ok":
+            scores = "  ".join(f"{a} {s['similarity']:.3f}/{s['threshold']:.3f}"
+                               for a, s in flight["axes"].items())
+            detail = f"{scores}  {reason}"
+        else:
+            detail = f"{flight['status'].replace('_', ' ')}: {reason}"
+        lines.append(f"{flight['verdict']:<8} {flight['file']:<{width}}  {detail}")
+    return "\n".join(lines)

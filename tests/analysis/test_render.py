@@ -1,0 +1,104 @@
+"""PNG snowflakes: a synthetic flight beside a real baseline, decoded back and checked pixel by pixel."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from app.analysis.pipeline import Baseline, FlightResult, build_baseline
+from app.analysis.render import (
+    DOT_GREY,
+    HEADER_PX,
+    HEIGHT_PX,
+    PANEL_PX,
+    SEPARATOR_PX,
+    WIDTH_PX,
+    render_axis_png,
+    safe_stem,
+    write_pngs,
+)
+from app.analysis.verdict import AxisScore
+from app.errors import AnalysisError
+from app.logs import read_log
+from tests.conftest import realdata_path
+
+U8 = npt.NDArray[np.uint8]
+
+
+@pytest.fixture(scope="module")
+def baseline() -> Baseline:
+    return build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))])
+
+
+def _flight(px: int, file: str = "flight.bin", similarity: float = 0.1) -> FlightResult:
+    binary = np.zeros((px, px), np.uint8)
+    binary[: px // 4, : px // 2] = 1  # a block in the top-left quarter, unlike any snowflake
+    binary[px - 1, px - 1] = 1
+    score = AxisScore(similarity=similarity, threshold=0.3, suspect_below=0.4, segments=5)
+    return FlightResult(file=file, windows=[], verdict="fault", reason="synthetic", axes={"z": score},
+                        binaries={"z": binary}, stream="IMU[0] at 25 Hz")
+
+
+def _decode(png: bytes) -> U8:
+    assert png.startswith(b"\x89PNG\r\n\x1a\n")
+    image = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
+    assert image is not None
+    return np.asarray(image, np.uint8)
+
+
+def _expected_panel(binary: U8) -> U8:
+    scale = PANEL_PX // binary.shape[0]
+    return np.where(np.kron(binary, np.ones((scale, scale), np.uint8)) > 0, DOT_GREY, 255).astype(np.uint8)
+
+
+def test_png_shows_the_flight_left_and_the_baseline_right(baseline: Baseline) -> None:
+    px = baseline.config.sdp.image_px
+    flight = _flight(px)
+    image = _decode(render_axis_png(flight, baseline, "z"))
+    assert image.shape == (HEIGHT_PX, WIDTH_PX, 3) and WIDTH_PX == 2 * PANEL_PX + SEPARATOR_PX
+    rows = slice(HEADER_PX, HEADER_PX + PANEL_PX)
+    left = image[rows, :PANEL_PX]
+    right = image[rows, PANEL_PX + SEPARATOR_PX :]
+    assert np.array_equal(left, np.repeat(_expected_panel(flight.binaries["z"])[:, :, None], 3, axis=2))
+    assert np.array_equal(right[:, :, 0], _expected_panel(baseline.axes["z"].reference))
+    separator = image[rows, PANEL_PX : PANEL_PX + SEPARATOR_PX]
+    assert np.all(separator < 255) and np.all(separator > DOT_GREY)
+
+
+def test_verdict_colours_the_score_line(baseline: Baseline) -> None:
+    footer = _decode(render_axis_png(_flight(baseline.config.sdp.image_px), baseline, "z"))
+    footer = footer[HEADER_PX + PANEL_PX :].astype(np.int64)
+    blue, green, red = footer[:, :, 0], footer[:, :, 1], footer[:, :, 2]
+    assert np.any((red > 150) & (green < 90) & (blue < 90))  # a fault is written in red
+    healthy = _decode(render_axis_png(_flight(baseline.config.sdp.image_px, similarity=0.9), baseline, "z"))
+    healthy = healthy[HEADER_PX + PANEL_PX :].astype(np.int64)
+    assert np.any((healthy[:, :, 1] > 100) & (healthy[:, :, 2] < 90) & (healthy[:, :, 0] < 90))
+    assert not np.any((healthy[:, :, 2] > 150) & (healthy[:, :, 1] < 90))
+
+
+def test_an_unscored_axis_is_an_analysis_error(baseline: Baseline) -> None:
+    with pytest.raises(AnalysisError, match="no snowflake for axis x"):
+        render_axis_png(_flight(baseline.config.sdp.image_px), baseline, "x")
+
+
+def test_write_pngs_stays_inside_the_directory(baseline: Baseline, tmp_path: Path) -> None:
+    flight = _flight(baseline.config.sdp.image_px, file="../.evil/..hidden log.BIN")
+    paths = write_pngs(flight, baseline, tmp_path / "out")
+    assert paths == [tmp_path / "out" / "hidden_log_z.png"]
+    assert _decode(paths[0].read_bytes()).shape == (HEIGHT_PX, WIDTH_PX, 3)
+    unscored = FlightResult(file="none.bin", windows=[], verdict="unknown", reason="no hover window",
+                            axes={}, binaries={}, stream=None)
+    assert write_pngs(unscored, baseline, tmp_path / "empty") == []
+    assert not (tmp_path / "empty").exists()
+
+
+@pytest.mark.parametrize(("file", "stem"), [
+    ("a/b/flight.BIN", "flight"), ("C:\\logs\\f.bin", "f"), (".bashrc", "bashrc"), ("...", "flight"),
+    ("x y$z.tar.bin", "x_y_z.tar"), ("", "flight"),
+])
+def test_safe_stem(file: str, stem: str) -> None:
+    assert safe_stem(file) == stem
