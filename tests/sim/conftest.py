@@ -1,4 +1,4 @@
-"""Simulated flights shared by the sim tests: each is written once per session, in a temporary folder."""
+"""Simulated flights shared by the sim tests: each is written once per test run, in a temporary folder."""
 
 from __future__ import annotations
 
