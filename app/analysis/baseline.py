@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from app.analysis.sdp import SdpParams, binary_matrix, grey_matrix, normalize, pearson, sdp_points
+from app.analysis.sdp import SdpParams, binary_matrix, pearson, window_grey
 from app.errors import AnalysisError
 
 F64 = npt.NDArray[np.float64]
@@ -32,8 +32,8 @@ class Range:
 def greys(segments: F64, params: SdpParams, value_range: Range) -> F64:
     """Grey matrices (segments, px, px) as float, one per segment."""
     out = np.empty((segments.shape[0], params.image_px, params.image_px), np.float64)
-    for i, seg in enumerate(segments):
-        out[i] = grey_matrix(*sdp_points(normalize(seg, value_range.low, value_range.high), params), params)
+    for i, seg in enumerate(segments):  # one window at a time: a stack of canvases misses the caches
+        out[i] = window_grey(seg, params, value_range.low, value_range.high)
     return out
 
 

@@ -60,18 +60,32 @@ def sdp_points(unit: F64, params: SdpParams = SdpParams()) -> tuple[F64, F64]:
     return np.tile(radius, 2 * params.arms), phi
 
 
-def grey_matrix(radius: F64, phi_deg: F64, params: SdpParams = SdpParams()) -> U8:
+def dot_xy(unit: F64, params: SdpParams = SdpParams()) -> tuple[F64, F64]:
+    """The dots of ``sdp_points`` in Cartesian form, in the same order, with two trig calls per sample
+    instead of two per dot: cos(theta_i +/- o) and sin(theta_i +/- o) expand into products of the arm's
+    and the offset's cosines and sines."""
+    n = unit.size - params.lag
+    if n <= 0:
+        return np.zeros(0), np.zeros(0)
+    offset = np.radians(unit[params.lag :] * params.delta_deg)
+    rc, rs = unit[:n] * np.cos(offset), unit[:n] * np.sin(offset)
+    arms = np.radians(360.0 * np.arange(params.arms) / params.arms)
+    ca, sa = np.cos(arms)[:, None], np.sin(arms)[:, None]
+    x = np.concatenate([ca * rc - sa * rs, ca * rc + sa * rs]).ravel()
+    y = np.concatenate([sa * rc + ca * rs, sa * rc - ca * rs]).ravel()
+    return x, y
+
+
+def rasterize(x: F64, y: F64, params: SdpParams = SdpParams()) -> U8:
     """Eq 9: the dots drawn on a fine canvas, dilated to dots, area-averaged to image_px x image_px.
 
     The canvas covers the unit disc; 255 means the pixel is fully covered by dots.
     """
     fine = params.image_px * params.oversample
     canvas = np.zeros(fine * fine, np.uint8)
-    if radius.size:
-        x = radius * np.cos(np.radians(phi_deg))
-        y = radius * np.sin(np.radians(phi_deg))
-        col = np.clip(((x + 1.0) * 0.5 * fine).astype(np.int64), 0, fine - 1)
-        row = np.clip(((1.0 - y) * 0.5 * fine).astype(np.int64), 0, fine - 1)
+    if x.size:
+        col = np.clip(((x + 1.0) * (0.5 * fine)).astype(np.int64), 0, fine - 1)
+        row = np.clip(((1.0 - y) * (0.5 * fine)).astype(np.int64), 0, fine - 1)
         canvas[row * fine + col] = 255
     image: npt.NDArray[np.uint8] = canvas.reshape(fine, fine)
     if params.dot_px > 0:
@@ -80,6 +94,12 @@ def grey_matrix(radius: F64, phi_deg: F64, params: SdpParams = SdpParams()) -> U
         image = np.asarray(cv2.dilate(image, kernel), dtype=np.uint8)
     grey = cv2.resize(image, (params.image_px, params.image_px), interpolation=cv2.INTER_AREA)
     return np.asarray(grey, dtype=np.uint8)
+
+
+def window_grey(signal: F64, params: SdpParams = SdpParams(), low: float | None = None,
+                high: float | None = None) -> U8:
+    """The grey matrix of one window of samples: normalize (eq 6), place the dots (eqs 7-8), gray."""
+    return rasterize(*dot_xy(normalize(signal, low, high), params), params)
 
 
 def otsu_threshold(grey: U8) -> int:
@@ -122,10 +142,3 @@ def pearson(a: npt.ArrayLike, b: npt.ArrayLike) -> float:
     if denominator == 0.0:
         return 1.0 if np.array_equal(a, b) else 0.0
     return float(np.dot(x, y) / denominator)
-
-
-def snowflake(signal: F64, params: SdpParams = SdpParams(), low: float | None = None,
-              high: float | None = None) -> U8:
-    """The binary SDP matrix of one window: normalize, place the dots, gray, binarize."""
-    radius, phi = sdp_points(normalize(signal, low, high), params)
-    return binary_matrix(grey_matrix(radius, phi, params))

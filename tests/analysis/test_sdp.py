@@ -9,12 +9,13 @@ import pytest
 from app.analysis.sdp import (
     SdpParams,
     binary_matrix,
-    grey_matrix,
+    dot_xy,
     normalize,
     otsu_threshold,
     pearson,
+    rasterize,
     sdp_points,
-    snowflake,
+    window_grey,
 )
 
 
@@ -38,7 +39,7 @@ def test_eqs_7_8_points_by_hand() -> None:
 def test_pattern_has_sixfold_mirror_symmetry() -> None:
     rng = np.random.default_rng(3)
     params = SdpParams(image_px=64)
-    grey = grey_matrix(*sdp_points(normalize(rng.normal(size=4000)), params), params)
+    grey = window_grey(rng.normal(size=4000), params)
     center = (params.image_px / 2 - 0.5, params.image_px / 2 - 0.5)
     rotated = cv2.warpAffine(grey, cv2.getRotationMatrix2D(center, 60.0, 1.0), grey.shape[::-1])
     inside = np.hypot(*np.mgrid[:64, :64] - 31.5) < 28
@@ -49,7 +50,7 @@ def test_pattern_has_sixfold_mirror_symmetry() -> None:
 
 def test_grey_values_span_0_255_and_dots_land_on_the_arms() -> None:
     params = SdpParams(image_px=32, oversample=1, dot_px=0)
-    grey = grey_matrix(np.array([1.0]), np.array([0.0]), params)  # one dot at the rim, angle 0
+    grey = rasterize(np.array([1.0]), np.array([0.0]), params)  # one dot at the rim, angle 0
     assert grey.max() == 255 and grey.sum() == 255
     row, col = np.unravel_index(np.argmax(grey), grey.shape)
     assert row == 16 and col == 31
@@ -82,7 +83,16 @@ def test_eq15_pearson_by_hand() -> None:
 def test_identical_signals_give_similarity_one_and_others_less() -> None:
     rng = np.random.default_rng(5)
     signal = rng.normal(size=2000)
-    first, again = snowflake(signal), snowflake(signal.copy())
+    first, again = binary_matrix(window_grey(signal)), binary_matrix(window_grey(signal.copy()))
     assert pearson(first, again) == 1.0
-    other = snowflake(np.sin(np.linspace(0, 40 * np.pi, 2000)))
+    other = binary_matrix(window_grey(np.sin(np.linspace(0, 40 * np.pi, 2000))))
     assert pearson(first, other) < 0.9
+
+
+def test_cartesian_dots_equal_the_polar_ones() -> None:
+    unit = normalize(np.random.default_rng(9).normal(size=500))
+    radius, phi = sdp_points(unit)
+    x, y = dot_xy(unit)
+    assert np.allclose(x, radius * np.cos(np.radians(phi)), atol=1e-12)
+    assert np.allclose(y, radius * np.sin(np.radians(phi)), atol=1e-12)
+
