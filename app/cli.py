@@ -17,7 +17,7 @@ def _inspect(args: argparse.Namespace) -> int:
     from app.inspect import format_text, inspect_log
 
     report = inspect_log(args.log)
-    print(json.dumps(report, indent=2) if args.json else format_text(report))
+    print(json.dumps(report, indent=2, allow_nan=False) if args.json else format_text(report))
     return EXIT_OK
 
 
