@@ -16,11 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from app.analysis.baseline import greys, similarity
-from app.analysis.hover import hover_windows
 from app.analysis.pipeline import AnalysisConfig, Baseline, analyze_flight, build_baseline
-from app.analysis.sdp import SdpParams, binary_matrix
-from app.analysis.segments import AXES, cut_segments
+from app.analysis.sdp import SdpParams
+from app.analysis.segments import AXES
 from app.logs import FlightLog, read_log
 
 HEALTHY_BASE = "good_prop_hover_1.BIN"
@@ -29,16 +27,9 @@ CUT = ["5_mm_cut_hover_1.BIN", "10_mm_cut_hover_1.BIN", "20_mm_cut_hover_1.BIN",
 
 
 def segment_scores(log: FlightLog, baseline: Baseline) -> dict[str, list[float]]:
-    cfg = baseline.config
-    stream = log.best_accel()
-    assert stream is not None
-    segs = cut_segments(stream, hover_windows(log, cfg.hover), cfg.segment_s)
-    out: dict[str, list[float]] = {}
-    for axis in AXES:
-        ref = baseline.axes[axis]
-        grey = greys(segs.axes[axis], cfg.sdp, ref.value_range)
-        out[axis] = [similarity(binary_matrix(g.astype(np.uint8)), ref.reference) for g in grey]
-    return out
+    """Similarity of every hover segment of ``log`` to the baseline, per axis, as the pipeline scores it."""
+    result = analyze_flight(log, baseline)
+    return {axis: list(result.axes[axis].segment_similarities) if result.axes else [] for axis in AXES}
 
 
 def auc(negatives: list[float], positives: list[float]) -> float:

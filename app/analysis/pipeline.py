@@ -105,7 +105,7 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
         ref = baseline.axes[axis]
         grey = greys(segs.axes[axis], cfg.sdp, ref.value_range)
         sims = [similarity(binary_matrix(g.astype(np.uint8)), ref.reference) for g in grey]
-        scores[axis] = AxisScore(float(np.median(sims)), ref.threshold, ref.suspect_below, len(sims))
+        scores[axis] = AxisScore(float(np.median(sims)), ref.threshold, ref.suspect_below, tuple(sims))
         binaries[axis] = binary_matrix(grey[len(grey) // 2].astype(np.uint8))
     verdict, reason = flight_verdict(scores)
     stream = f"{segs.source}[{segs.instance}] at {segs.rate_hz:.0f} Hz"

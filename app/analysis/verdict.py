@@ -20,7 +20,11 @@ class AxisScore:
     similarity: float
     threshold: float
     suspect_below: float
-    segments: int
+    segment_similarities: tuple[float, ...]  # of every segment; ``similarity`` is their median
+
+    @property
+    def segments(self) -> int:
+        return len(self.segment_similarities)
 
     @property
     def verdict(self) -> AxisVerdict:

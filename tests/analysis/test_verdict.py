@@ -6,7 +6,7 @@ from app.analysis.verdict import AxisScore, flight_verdict
 
 
 def _axis(similarity: float) -> AxisScore:
-    return AxisScore(similarity, threshold=0.5, suspect_below=0.6, segments=4)
+    return AxisScore(similarity, threshold=0.5, suspect_below=0.6, segment_similarities=(similarity,) * 4)
 
 
 def test_axis_bands() -> None:
