@@ -80,7 +80,7 @@ def baseline_dict(baseline: Baseline) -> dict[str, Any]:
         axis: {
             "healthy_mean": _number(ref.healthy_mean, f"healthy mean ({axis})"),
             "healthy_std": _number(ref.healthy_std, f"healthy std ({axis})"),
-            "threshold": _number(ref.threshold, f"threshold ({axis})"),
+            "threshold": _number(ref.threshold(), f"threshold ({axis})"),
         }
         for axis, ref in baseline.axes.items()
     }

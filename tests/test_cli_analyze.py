@@ -1,6 +1,6 @@
 """`propwatch analyze` as a user runs it: real flights against a real baseline, JSON shape, PNGs.
 
-Verdicts of the real flights are not asserted: the method is still being tuned on them.
+The verdicts of the shipped defaults on these flights are asserted in tests/analysis/test_propcut_verdicts.py.
 """
 
 from __future__ import annotations

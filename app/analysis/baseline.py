@@ -1,12 +1,16 @@
 """A healthy baseline per axis: a reference snowflake and the healthy-vs-healthy similarity spread.
 
 A similarity means nothing on its own (its scale moves with image size, dot size and window length,
-DESIGN.md "Decisions"), so the baseline keeps many healthy segments and scores each against a reference
-built from all the others (leave-one-out). The spread of those scores sets the thresholds.
+DESIGN.md "Decisions"), so the baseline keeps many healthy segments and measures how alike healthy
+data is when rendered exactly as a scored flight will be. One short segment at 25 Hz holds too few dots
+for a stable pattern, so patterns are drawn from groups of consecutive segments (their mean grey), and
+the spread comes from holding out each contiguous group of the baseline in turn and scoring it against
+a reference built from the rest.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,8 +21,9 @@ from app.errors import AnalysisError
 
 F64 = npt.NDArray[np.float64]
 U8 = npt.NDArray[np.uint8]
-MIN_SEGMENTS = 3
-MIN_STD = 0.02  # a floor: a handful of near-identical healthy segments must not make any change a fault
+MIN_STD = 0.02  # a floor: a handful of near-identical healthy groups must not make any change a fault
+# The median of n independent groups spreads sqrt(pi/2) times as much as their mean would.
+MEDIAN_SPREAD = math.sqrt(math.pi / 2.0)
 
 
 @dataclass(frozen=True)
@@ -29,12 +34,25 @@ class Range:
     high: float | None = None
 
 
+def centred(segments: F64) -> F64:
+    """Each segment minus its own mean: the attitude's share of gravity is trim, not vibration."""
+    out: F64 = segments - segments.mean(axis=-1, keepdims=True)
+    return out
+
+
 def greys(segments: F64, params: SdpParams, value_range: Range) -> F64:
-    """Grey matrices (segments, px, px) as float, one per segment."""
-    out = np.empty((segments.shape[0], params.image_px, params.image_px), np.float64)
-    for i, seg in enumerate(segments):  # one window at a time: a stack of canvases misses the caches
+    """Grey matrices (segments, px, px) as float, one per centred segment."""
+    data = centred(segments)
+    out = np.empty((data.shape[0], params.image_px, params.image_px), np.float64)
+    for i, seg in enumerate(data):  # one window at a time: a stack of canvases misses the caches
         out[i] = window_grey(seg, params, value_range.low, value_range.high)
     return out
+
+
+def robust_range(segments: F64, percentile: float = 99.0) -> Range:
+    """A symmetric range around zero holding ``percentile`` % of the centred baseline samples."""
+    reach = float(np.percentile(np.abs(centred(segments)), percentile))
+    return Range(-reach, reach)
 
 
 def similarity(a: U8, b: U8) -> float:
@@ -42,12 +60,26 @@ def similarity(a: U8, b: U8) -> float:
     return max(0.0, pearson(a, b))
 
 
+def pattern(grey_sum: F64, count: int) -> U8:
+    """The binary matrix of a group: OTSU of the mean grey of its ``count`` segments."""
+    return binary_matrix(np.round(grey_sum / count).astype(np.uint8))
+
+
+def sliding_sums(grey: F64, size: int) -> F64:
+    """Sums of every run of ``size`` consecutive grey matrices: (len - size + 1, px, px)."""
+    total = np.concatenate([np.zeros((1, *grey.shape[1:])), np.cumsum(grey, axis=0)])
+    out: F64 = total[size:] - total[:-size]
+    return out
+
+
 @dataclass(frozen=True)
 class AxisBaseline:
-    reference: U8  # binary consensus of every healthy segment
+    reference: U8  # binary pattern of every healthy segment together
     reference_grey: U8
     value_range: Range
-    healthy: tuple[float, ...]  # leave-one-out similarity of each healthy segment
+    group_size: int  # segments per scored group
+    healthy: tuple[float, ...]  # each held-out contiguous group against a reference of the rest
+    between_std: float  # flight-to-flight spread that no single flight shows
     k_fault: float
     k_suspect: float
 
@@ -59,38 +91,48 @@ class AxisBaseline:
     def healthy_std(self) -> float:
         return max(float(np.std(self.healthy, ddof=1)), MIN_STD)
 
-    @property
-    def threshold(self) -> float:
-        """Below this a segment is as unlike the healthy ones as a fault."""
-        return self.healthy_mean - self.k_fault * self.healthy_std
+    def flight_std(self, groups: float = 1.0) -> float:
+        """Spread of a healthy flight's median over ``groups`` independent groups."""
+        within = MEDIAN_SPREAD * self.healthy_std / math.sqrt(max(groups, 1.0))
+        return math.hypot(within, self.between_std)
 
-    @property
-    def suspect_below(self) -> float:
-        return self.healthy_mean - self.k_suspect * self.healthy_std
+    def threshold(self, groups: float = 1.0) -> float:
+        """Below this a flight of ``groups`` groups is as unlike the healthy ones as a fault."""
+        return self.healthy_mean - self.k_fault * self.flight_std(groups)
 
+    def suspect_below(self, groups: float = 1.0) -> float:
+        return self.healthy_mean - self.k_suspect * self.flight_std(groups)
 
-def robust_range(segments: F64, percentile: float = 1.0) -> Range:
-    """The baseline's own range of one axis, without its most extreme samples."""
-    low, high = np.percentile(segments, [percentile, 100.0 - percentile])
-    return Range(float(low), float(high))
+    def group_similarities(self, grey: F64) -> list[float]:
+        """Similarity to the reference of every run of ``group_size`` consecutive segments."""
+        sums = sliding_sums(grey, self.group_size)
+        return [similarity(pattern(s, self.group_size), self.reference) for s in sums]
 
 
 def build_axis(
-    segments: F64, params: SdpParams, value_range: Range, k_fault: float, k_suspect: float
+    segments: F64,
+    params: SdpParams,
+    value_range: Range,
+    *,
+    group_size: int,
+    between_std: float,
+    k_fault: float,
+    k_suspect: float,
 ) -> AxisBaseline:
-    """Reference and leave-one-out spread from at least MIN_SEGMENTS healthy segments of one axis."""
-    if segments.shape[0] < MIN_SEGMENTS:
+    """Reference and held-out spread; at least two groups' worth of segments are needed."""
+    count = segments.shape[0]
+    if group_size < 1 or count < 2 * group_size:
         raise AnalysisError(
-            f"a baseline needs at least {MIN_SEGMENTS} hover segments per axis, got {segments.shape[0]}"
+            f"a baseline needs at least {2 * max(group_size, 1)} hover segments per axis, got {count}"
         )
     grey = greys(segments, params, value_range)
     total = grey.sum(axis=0)
-    count = grey.shape[0]
-    reference_grey = np.round(total / count).astype(np.uint8)
-    healthy = []
-    for i in range(count):
-        others = np.round((total - grey[i]) / (count - 1)).astype(np.uint8)
-        healthy.append(similarity(binary_matrix(grey[i].astype(np.uint8)), binary_matrix(others)))
-    return AxisBaseline(
-        binary_matrix(reference_grey), reference_grey, value_range, tuple(healthy), k_fault, k_suspect
+    # Every contiguous group once, wrapping at the end so each segment is held out equally often.
+    wrapped = np.concatenate([grey, grey[: group_size - 1]])
+    held = sliding_sums(wrapped, group_size)
+    healthy = tuple(
+        similarity(pattern(h, group_size), pattern(total - h, count - group_size)) for h in held
     )
+    reference_grey = np.round(total / count).astype(np.uint8)
+    return AxisBaseline(binary_matrix(reference_grey), reference_grey, value_range, group_size,
+                        healthy, between_std, k_fault, k_suspect)

@@ -32,7 +32,9 @@ class HoverConfig:
     settle_after_mode_change_s: float = 2.0
     max_vertical_speed_mps: float = 0.5
     max_horizontal_speed_mps: float = 1.0
-    max_tilt_deg: float = 5.0
+    max_tilt_deg: float = 5.0  # from the attitude's own trim: wind and centre of gravity lean a hover
+    trim_window_s: float = 10.0
+    max_trim_deg: float = 15.0
     min_altitude_m: float = 1.0
     min_throttle: float = 0.1
     max_throttle_std: float = 0.05
@@ -122,13 +124,29 @@ def _speeds(log: FlightLog, grid: F64) -> tuple[F64 | None, F64 | None]:
     return horizontal, vertical
 
 
-def _tilt(log: FlightLog, grid: F64) -> F64 | None:
+def _rolling_median(x: F64, width: int) -> F64:
+    if x.size < width or width < 2:
+        return np.full_like(x, np.nanmedian(x) if x.size else np.nan)
+    windows = np.lib.stride_tricks.sliding_window_view(x, width)
+    out = np.empty_like(x)
+    middle = np.nanmedian(windows, axis=1)
+    half = width // 2
+    out[half : half + middle.size] = middle
+    out[:half], out[half + middle.size :] = middle[0], middle[-1]
+    return out
+
+
+def _tilt_from_trim(log: FlightLog, grid: F64, cfg: HoverConfig) -> tuple[F64, F64] | None:
+    """Tilt from the attitude's rolling median, and that trim's own tilt, in degrees."""
     roll, pitch = _hold(log.attitude_deg, grid, 0), _hold(log.attitude_deg, grid, 1)
-    if roll is None or pitch is None:
+    if roll is None or pitch is None or np.all(np.isnan(roll)):
         return None
-    cos_tilt = np.cos(np.radians(roll)) * np.cos(np.radians(pitch))
-    tilt: F64 = np.degrees(np.arccos(np.clip(cos_tilt, -1.0, 1.0)))
-    return tilt
+    width = int(cfg.trim_window_s * GRID_HZ)
+    roll_trim, pitch_trim = _rolling_median(roll, width), _rolling_median(pitch, width)
+    from_trim: F64 = np.hypot(roll - roll_trim, pitch - pitch_trim)
+    cos_trim = np.cos(np.radians(roll_trim)) * np.cos(np.radians(pitch_trim))
+    trim: F64 = np.degrees(np.arccos(np.clip(cos_trim, -1.0, 1.0)))
+    return from_trim, trim
 
 
 def hover_windows(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> list[HoverWindow]:
@@ -149,7 +167,11 @@ def hover_windows(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> list[Hove
                 "no vertical speed")
     rules.apply(f"horizontal speed < {cfg.max_horizontal_speed_mps:g} m/s",
                 _below(horizontal, cfg.max_horizontal_speed_mps), "no horizontal speed")
-    rules.apply(f"tilt < {cfg.max_tilt_deg:g} deg", _below(_tilt(log, grid), cfg.max_tilt_deg), "no attitude")
+    tilt = _tilt_from_trim(log, grid, cfg)
+    rules.apply(f"tilt within {cfg.max_tilt_deg:g} deg of trim",
+                None if tilt is None else _below(tilt[0], cfg.max_tilt_deg), "no attitude")
+    rules.apply(f"trim < {cfg.max_trim_deg:g} deg",
+                None if tilt is None else _below(tilt[1], cfg.max_trim_deg), "no attitude")
     steady = None
     if throttle is not None:
         steady = _rolling_std(throttle, int(cfg.throttle_window_s * GRID_HZ)) < cfg.max_throttle_std

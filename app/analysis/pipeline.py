@@ -9,10 +9,10 @@ import numpy as np
 import numpy.typing as npt
 
 from app.analysis import ENGINE_VERSION
-from app.analysis.baseline import AxisBaseline, Range, build_axis, greys, robust_range, similarity
+from app.analysis.baseline import AxisBaseline, Range, build_axis, greys, pattern, robust_range
 from app.analysis.hover import HoverConfig, HoverWindow, hover_windows
-from app.analysis.sdp import SdpParams, binary_matrix
-from app.analysis.segments import AXES, Segments, cut_segments
+from app.analysis.sdp import SdpParams
+from app.analysis.segments import AXES, Segments, cut_segments, segment_length
 from app.analysis.verdict import AxisScore, FlightVerdict, flight_verdict
 from app.errors import AnalysisError
 from app.logs.model import AccelStream, FlightLog
@@ -23,10 +23,14 @@ U8 = npt.NDArray[np.uint8]
 
 @dataclass(frozen=True)
 class AnalysisConfig:
+    """The defaults are chosen in docs/method.md from bench/detection.py and bench/detection_sim.py."""
+
     mode: Mode = "baseline"
-    segment_s: float = 8.0
-    sdp: SdpParams = field(default_factory=SdpParams)
+    segment_s: float = 2.0
+    group_s: float = 16.0  # consecutive segments drawn as one pattern
+    sdp: SdpParams = field(default_factory=lambda: SdpParams(image_px=20))
     hover: HoverConfig = field(default_factory=HoverConfig)
+    between_flight_std: float = 0.03
     k_fault: float = 3.0
     k_suspect: float = 2.0
 
@@ -39,8 +43,13 @@ class Baseline:
     files: tuple[str, ...]
     source: str
     rate_hz: float
+    segment_samples: int
     config: AnalysisConfig
     axes: dict[str, AxisBaseline]
+
+    @property
+    def group_size(self) -> int:
+        return next(iter(self.axes.values())).group_size
 
 
 @dataclass(frozen=True)
@@ -50,7 +59,7 @@ class FlightResult:
     verdict: FlightVerdict
     reason: str
     axes: dict[str, AxisScore]
-    binaries: dict[str, U8]  # the snowflake of this flight's middle segment, per axis
+    binaries: dict[str, U8]  # the snowflake of all this flight's hover segments, per axis
     stream: str | None
 
 
@@ -60,55 +69,72 @@ def _stream_like(log: FlightLog, source: str | None) -> AccelStream | None:
     return min(same, key=lambda a: a.instance) if same else log.best_accel()
 
 
-def _segments(
-    log: FlightLog, cfg: AnalysisConfig, source: str | None
-) -> tuple[list[HoverWindow], Segments | None]:
-    windows = hover_windows(log, cfg.hover)
-    stream = _stream_like(log, source)
-    if stream is None or not windows:
-        return windows, None
-    return windows, cut_segments(stream, windows, cfg.segment_s)
+def _group_size(cfg: AnalysisConfig, samples: int, rate_hz: float) -> int:
+    return max(1, int(round(cfg.group_s * rate_hz / samples)))
 
 
 def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()) -> Baseline:
     """A baseline from healthy flights; AnalysisError when they hold too little hover."""
     parts: list[Segments] = []
     source: str | None = None
+    samples = 0
     for log in logs:
-        _, segs = _segments(log, cfg, source)
-        if segs is not None and len(segs):
+        windows = hover_windows(log, cfg.hover)
+        stream = _stream_like(log, source)
+        if stream is None or not windows:
+            continue
+        if not samples:
+            samples = segment_length(stream, cfg.segment_s)
+        segs = cut_segments(stream, windows, samples)
+        if len(segs):
             source = source or segs.source
             parts.append(segs)
     if not parts:
         raise AnalysisError("the baseline flights have no hover segment of "
                             f"{cfg.segment_s:g} s (hover windows need {cfg.hover.min_duration_s:g} s)")
-    # flights logged at another rate give segments of another length: the first flight's rate rules
-    parts = [p for p in parts if p.axes["z"].shape[1] == parts[0].axes["z"].shape[1]]
+    rate = parts[0].rate_hz
+    group = _group_size(cfg, samples, rate)
+    count = sum(len(p) for p in parts)
+    if count < 2 * group:
+        seconds = samples / rate
+        raise AnalysisError(f"the baseline flights hold {count * seconds:.0f} s of hover segments; "
+                            f"a baseline needs 2 groups of {group * seconds:.0f} s")
     axes = {}
     for axis in AXES:
         data = np.concatenate([p.axes[axis] for p in parts])
         value_range = robust_range(data) if cfg.mode == "baseline" else Range()
-        axes[axis] = build_axis(data, cfg.sdp, value_range, cfg.k_fault, cfg.k_suspect)
-    return Baseline(tuple(log.path for log in logs), parts[0].source, parts[0].rate_hz, cfg, axes)
+        axes[axis] = build_axis(data, cfg.sdp, value_range, group_size=group,
+                                between_std=cfg.between_flight_std, k_fault=cfg.k_fault,
+                                k_suspect=cfg.k_suspect)
+    return Baseline(tuple(log.path for log in logs), parts[0].source, rate, samples, cfg, axes)
 
 
 def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
-    """Score every hover segment of one flight against the baseline, per axis, then the flight."""
+    """Score every run of consecutive hover segments against the baseline, per axis, then the flight."""
     cfg = baseline.config
-    windows, segs = _segments(log, cfg, baseline.source)
-    if segs is None or not len(segs):
-        why = "no hover window" if not windows else f"no hover segment of {cfg.segment_s:g} s"
+    windows = hover_windows(log, cfg.hover)
+    stream = _stream_like(log, baseline.source)
+    if stream is None or not windows:
+        return FlightResult(log.path, windows, "unknown", "no hover window", {}, {}, None)
+    segs = cut_segments(stream, windows, baseline.segment_samples)
+    group = baseline.group_size
+    if len(segs) < group:
+        seconds = baseline.segment_samples / baseline.rate_hz
+        why = (f"{len(segs)} hover segment(s) of {seconds:.1f} s; a score needs {group} in a row "
+               f"({cfg.group_s:g} s of steady hover)")
         return FlightResult(log.path, windows, "unknown", why, {}, {}, None)
     scores: dict[str, AxisScore] = {}
     binaries: dict[str, U8] = {}
+    groups = len(segs) / group  # independent groups; the sliding ones overlap
     for axis in AXES:
         ref = baseline.axes[axis]
         grey = greys(segs.axes[axis], cfg.sdp, ref.value_range)
-        sims = [similarity(binary_matrix(g.astype(np.uint8)), ref.reference) for g in grey]
-        scores[axis] = AxisScore(float(np.median(sims)), ref.threshold, ref.suspect_below, tuple(sims))
-        binaries[axis] = binary_matrix(grey[len(grey) // 2].astype(np.uint8))
+        sims = ref.group_similarities(grey)
+        scores[axis] = AxisScore(float(np.median(sims)), ref.threshold(groups),
+                                 ref.suspect_below(groups), tuple(sims), len(segs))
+        binaries[axis] = pattern(grey.sum(axis=0), len(grey))
     verdict, reason = flight_verdict(scores)
-    stream = f"{segs.source}[{segs.instance}] at {segs.rate_hz:.0f} Hz"
+    stream_text = f"{segs.source}[{segs.instance}] at {segs.rate_hz:.0f} Hz"
     if segs.source != baseline.source:
         reason += f"; scored on {segs.source}, the baseline was built on {baseline.source}"
-    return FlightResult(log.path, windows, verdict, reason, scores, binaries, stream)
+    return FlightResult(log.path, windows, verdict, reason, scores, binaries, stream_text)

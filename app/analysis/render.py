@@ -20,7 +20,7 @@ from app.errors import AnalysisError
 U8 = npt.NDArray[np.uint8]
 BGR = tuple[int, int, int]
 
-PANEL_PX = 256
+PANEL_PX = 240  # whole blocks for the usual image sizes: 12, 16, 20, 24, 48, 60 px
 SEPARATOR_PX = 2
 HEADER_PX = 22
 FOOTER_PX = 26

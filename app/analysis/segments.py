@@ -8,10 +8,11 @@ import numpy as np
 import numpy.typing as npt
 
 from app.analysis.hover import HoverWindow
-from app.logs.model import AccelStream, FlightLog
+from app.logs.model import AccelStream
 
 AXES = ("x", "y", "z")
 F64 = npt.NDArray[np.float64]
+MIN_SAMPLES = 8  # fewer samples than this draw no pattern worth the name
 
 
 @dataclass(frozen=True)
@@ -27,32 +28,40 @@ class Segments:
         return int(self.axes["z"].shape[0])
 
 
-def best_stream(log: FlightLog) -> AccelStream | None:
-    """The stream that resolves rotor vibration best (highest rate), as DESIGN.md asks."""
-    return log.best_accel()
+def _runs(t: npt.NDArray[np.float64], rate: float) -> tuple[list[int], list[int]]:
+    """Start and end indices of the stretches without a gap (batch-sampled streams have many)."""
+    gap = np.flatnonzero(np.diff(t) > 2.5 / rate) + 1
+    return np.concatenate([[0], gap]).tolist(), np.concatenate([gap, [t.size]]).tolist()
 
 
-def cut_segments(stream: AccelStream, windows: list[HoverWindow], segment_s: float) -> Segments:
-    """Non-overlapping segments of ``segment_s`` inside the hover windows, contiguous samples only.
-
-    Batch-sampled streams have gaps between batches; a segment never spans a gap, so with batches
-    shorter than ``segment_s`` a stream yields no segment.
-    """
+def segment_length(stream: AccelStream, segment_s: float) -> int:
+    """Samples per segment: ``segment_s`` worth, or a whole batch when the stream's batches are shorter."""
     rate = stream.rate_hz
-    length = int(round(segment_s * rate)) if rate > 0 else 0
+    if rate <= 0 or stream.t_s.size < 2:
+        return 0
+    wanted = int(round(segment_s * rate))
+    starts, ends = _runs(stream.t_s, rate)
+    typical = int(np.median(np.subtract(ends, starts)))
+    return min(wanted, typical) if typical < wanted else wanted
+
+
+def cut_segments(stream: AccelStream, windows: list[HoverWindow], length: int) -> Segments:
+    """Non-overlapping segments of ``length`` samples inside the hover windows, contiguous only.
+
+    A segment never spans a gap between batches; shorter stretches are left out.
+    """
     pieces: list[npt.NDArray[np.float32]] = []
-    if length >= 8:
+    if length >= MIN_SAMPLES:
         t = stream.t_s
-        gap = np.flatnonzero(np.diff(t) > 2.5 / rate) + 1
-        run_starts = np.concatenate([[0], gap])
-        run_ends = np.concatenate([gap, [t.size]])
+        starts, ends = _runs(t, stream.rate_hz)
         for w in windows:
             lo, hi = np.searchsorted(t, [w.start_s, w.end_s])
-            for rs, re_ in zip(run_starts.tolist(), run_ends.tolist(), strict=True):
+            for rs, re_ in zip(starts, ends, strict=True):
                 a, b = max(lo, rs), min(hi, re_)
                 for start in range(a, b - length + 1, length):
                     pieces.append(stream.accel_mps2[start : start + length])
     stacked = np.stack(pieces).astype(np.float64) if pieces else np.zeros((0, max(length, 0), 3))
     return Segments(
-        stream.source, stream.instance, rate, {axis: stacked[:, :, k] for k, axis in enumerate(AXES)}
+        stream.source, stream.instance, stream.rate_hz,
+        {axis: stacked[:, :, k] for k, axis in enumerate(AXES)},
     )

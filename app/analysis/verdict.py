@@ -1,7 +1,8 @@
 """From per-axis similarities to a verdict that says why.
 
-The z axis weighs most: an unbalanced propeller shakes the airframe mostly along the rotor axis
-(paper Section 2, eqs 3-5: the imbalance force is close to e3 for a small tilt angle).
+The z axis weighs most: the paper (Section 2, eqs 3-5) puts the imbalance force close to e3, and on the
+labelled real flights z separates cut from healthy propellers best (docs/method.md). A fault on z alone,
+or on x and y together, is a fault; a suspect z, or a fault on x or y alone, is suspect.
 """
 
 from __future__ import annotations
@@ -20,11 +21,8 @@ class AxisScore:
     similarity: float
     threshold: float
     suspect_below: float
-    segment_similarities: tuple[float, ...]  # of every segment; ``similarity`` is their median
-
-    @property
-    def segments(self) -> int:
-        return len(self.segment_similarities)
+    group_similarities: tuple[float, ...]  # every run of consecutive segments; the median is ``similarity``
+    segments: int
 
     @property
     def verdict(self) -> AxisVerdict:
@@ -36,11 +34,11 @@ class AxisScore:
 
 
 def flight_verdict(axes: dict[str, AxisScore]) -> tuple[FlightVerdict, str]:
-    """Weighted severity of the axes (z half, x and y a quarter each): >= 1.5 fault, >= 0.5 suspect."""
+    """Weighted severity of the axes (z half, x and y a quarter each): >= 1 fault, >= 0.5 suspect."""
     if not axes:
         return "unknown", "no axis could be scored"
     severity = sum(AXIS_WEIGHTS[a] * _SEVERITY[s.verdict] for a, s in axes.items())
-    verdict: FlightVerdict = "fault" if severity >= 1.5 else "suspect" if severity >= 0.5 else "healthy"
+    verdict: FlightVerdict = "fault" if severity >= 1.0 else "suspect" if severity >= 0.5 else "healthy"
     parts = [f"{a}: {s.similarity:.3f} vs threshold {s.threshold:.3f} ({s.verdict})"
              for a, s in sorted(axes.items())]
     return verdict, f"weighted severity {severity:.2f} (z counts double); " + "; ".join(parts)

@@ -1,12 +1,18 @@
-"""The pipeline on real flights: a baseline flight scored against its own baseline is healthy."""
+"""The pipeline on real flights, and how hover becomes segments and groups."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import numpy as np
 import pytest
 
+from app.analysis.hover import HoverWindow
 from app.analysis.pipeline import AnalysisConfig, analyze_flight, build_baseline
+from app.analysis.segments import cut_segments, segment_length
 from app.errors import AnalysisError
 from app.logs import read_log
+from app.logs.model import AccelStream
 from tests.conftest import realdata_path
 
 
@@ -14,11 +20,13 @@ def test_baseline_flight_is_healthy_against_itself() -> None:
     log = read_log(realdata_path("propcut/good_prop_hover_1.BIN"))
     baseline = build_baseline([log])
     assert baseline.source == "IMU" and round(baseline.rate_hz) == 25
+    assert baseline.segment_samples == 50 and baseline.group_size == 8  # 2 s segments, 16 s groups
     result = analyze_flight(log, baseline)
     assert result.verdict == "healthy", result.reason
     for axis, score in result.axes.items():
-        assert score.similarity >= baseline.axes[axis].suspect_below
-        assert score.segments >= 3
+        assert score.similarity >= score.suspect_below > score.threshold
+        assert score.segments >= 20
+        assert len(score.group_similarities) == score.segments - baseline.group_size + 1
         assert result.binaries[axis].shape == (baseline.config.sdp.image_px,) * 2
 
 
@@ -29,3 +37,43 @@ def test_no_hover_gives_unknown_and_no_baseline() -> None:
     baseline = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))], AnalysisConfig())
     result = analyze_flight(no_hover, baseline)
     assert result.verdict == "unknown" and result.reason == "no hover window"
+
+
+def test_a_hover_shorter_than_one_group_is_unknown_and_says_why() -> None:
+    healthy = [read_log(realdata_path(f"propcut/good_prop_hover_{n}.BIN")) for n in (1, 2)]
+    baseline = build_baseline(healthy, replace(AnalysisConfig(), group_s=50.0))  # 104 s of segments
+    short = read_log(realdata_path("propcut/20_mm_cut_hover_1.BIN"))  # 35 s of hover
+    result = analyze_flight(short, baseline)
+    assert result.verdict == "unknown" and not result.axes
+    assert result.reason == "17 hover segment(s) of 2.0 s; a score needs 25 in a row (50 s of steady hover)"
+
+
+def test_a_baseline_shorter_than_two_groups_says_how_much_hover_it_needs() -> None:
+    log = read_log(realdata_path("propcut/good_prop_hover_1.BIN"))  # 23 segments of 2 s
+    with pytest.raises(AnalysisError, match=r"46 s of hover segments; a baseline needs 2 groups of 40 s"):
+        build_baseline([log], replace(AnalysisConfig(), group_s=40.0))
+
+
+def _batched(batches: int, per_batch: int, rate: float, spacing_s: float) -> AccelStream:
+    t = np.concatenate([b * spacing_s + np.arange(per_batch) / rate for b in range(batches)])
+    accel = np.random.default_rng(1).normal(size=(t.size, 3)).astype(np.float32)
+    return AccelStream(source="ISBD", instance=0, t_s=t, accel_mps2=accel)
+
+
+def test_batched_streams_are_cut_into_whole_batches_never_across_a_gap() -> None:
+    stream = _batched(batches=6, per_batch=1024, rate=2000.0, spacing_s=1.0)
+    length = segment_length(stream, 2.0)
+    assert length == 1024  # 2 s do not fit in a 0.51 s batch: a batch is a segment
+    segs = cut_segments(stream, [HoverWindow(0.0, 10.0, "test")], length)
+    assert len(segs) == 6
+    for k, seg in enumerate(segs.axes["z"]):
+        np.testing.assert_array_equal(seg, stream.accel_mps2[k * 1024 : (k + 1) * 1024, 2])
+
+
+def test_continuous_streams_are_cut_to_the_asked_length_inside_the_windows() -> None:
+    stream = _batched(batches=1, per_batch=1000, rate=25.0, spacing_s=0.0)
+    length = segment_length(stream, 2.0)
+    assert length == 50
+    segs = cut_segments(stream, [HoverWindow(4.0, 15.0, "a"), HoverWindow(20.0, 24.1, "b")], length)
+    assert len(segs) == 5 + 2
+    np.testing.assert_array_equal(segs.axes["x"][0], stream.accel_mps2[100:150, 0])

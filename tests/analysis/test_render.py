@@ -39,7 +39,7 @@ def _flight(px: int, file: str = "flight.bin", similarity: float = 0.1) -> Fligh
     binary[: px // 4, : px // 2] = 1  # a block in the top-left quarter, unlike any snowflake
     binary[px - 1, px - 1] = 1
     score = AxisScore(similarity=similarity, threshold=0.3, suspect_below=0.4,
-                      segment_similarities=(similarity,) * 5)
+                      group_similarities=(similarity,) * 5, segments=12)
     return FlightResult(file=file, windows=[], verdict="fault", reason="synthetic", axes={"z": score},
                         binaries={"z": binary}, stream="IMU[0] at 25 Hz")
 

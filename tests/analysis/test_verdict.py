@@ -6,7 +6,8 @@ from app.analysis.verdict import AxisScore, flight_verdict
 
 
 def _axis(similarity: float) -> AxisScore:
-    return AxisScore(similarity, threshold=0.5, suspect_below=0.6, segment_similarities=(similarity,) * 4)
+    return AxisScore(similarity, threshold=0.5, suspect_below=0.6, group_similarities=(similarity,) * 4,
+                     segments=8)
 
 
 def test_axis_bands() -> None:
@@ -17,11 +18,14 @@ def test_axis_bands() -> None:
 
 def test_z_weighs_twice_as_much_as_x_or_y() -> None:
     healthy, fault = _axis(0.9), _axis(0.1)
-    assert flight_verdict({"x": healthy, "y": healthy, "z": fault})[0] == "suspect"
     suspect = _axis(0.55)
-    assert flight_verdict({"x": suspect, "y": healthy, "z": healthy})[0] == "healthy"
+    assert flight_verdict({"x": healthy, "y": healthy, "z": fault})[0] == "fault"
+    assert flight_verdict({"x": fault, "y": fault, "z": healthy})[0] == "fault"
+    assert flight_verdict({"x": fault, "y": suspect, "z": healthy})[0] == "suspect"
+    assert flight_verdict({"x": fault, "y": healthy, "z": healthy})[0] == "suspect"
     assert flight_verdict({"x": healthy, "y": healthy, "z": suspect})[0] == "suspect"
-    assert flight_verdict({"x": fault, "y": healthy, "z": fault})[0] == "fault"
+    assert flight_verdict({"x": suspect, "y": suspect, "z": healthy})[0] == "suspect"
+    assert flight_verdict({"x": suspect, "y": healthy, "z": healthy})[0] == "healthy"
     verdict, reason = flight_verdict({"x": healthy, "y": healthy, "z": healthy})
     assert verdict == "healthy" and "z: 0.900 vs threshold 0.500 (healthy)" in reason
 
