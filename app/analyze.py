@@ -125,7 +125,7 @@ def format_text(report: dict[str, Any], reasons: Sequence[str]) -> str:
     thresholds = "  ".join(f"{a} {v['threshold']:.3f}" for a, v in base["axes"].items())
     lines = [
         f"baseline {', '.join(base['files'])} (mode {engine['mode']}, engine {engine['version']})",
-        f"  thresholds  {thresholds}",
+        f"  thresholds  {thresholds}  (for the shortest hover scored; a longer hover gets a tighter one)",
     ]
     width = max((len(f["file"]) for f in report["flights"]), default=0)
     for flight, reason in zip(report["flights"], reasons, strict=True):

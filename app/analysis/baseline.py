@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from app.analysis.sdp import SdpParams, binary_matrix, pearson, window_grey
+from app.analysis.sdp import SdpParams, binary_matrices, binary_matrix, pearson_many, window_greys
 from app.errors import AnalysisError
 
 F64 = npt.NDArray[np.float64]
@@ -42,11 +42,10 @@ def centred(segments: F64) -> F64:
 
 def greys(segments: F64, params: SdpParams, value_range: Range) -> F64:
     """Grey matrices (segments, px, px) as float, one per centred segment."""
-    data = centred(segments)
-    out = np.empty((data.shape[0], params.image_px, params.image_px), np.float64)
-    for i, seg in enumerate(data):  # one window at a time: a stack of canvases misses the caches
-        out[i] = window_grey(seg, params, value_range.low, value_range.high)
-    return out
+    if not segments.shape[0]:
+        return np.zeros((0, params.image_px, params.image_px))
+    stacked = window_greys(centred(segments), params, value_range.low, value_range.high)
+    return stacked.astype(np.float64)
 
 
 def robust_range(segments: F64, percentile: float = 99.0) -> Range:
@@ -57,12 +56,21 @@ def robust_range(segments: F64, percentile: float = 99.0) -> Range:
 
 def similarity(a: U8, b: U8) -> float:
     """Pearson r of two binary matrices, as a similarity in [0, 1]: anti-correlated is dissimilar."""
-    return max(0.0, pearson(a, b))
+    return float(similarities(a[None], b)[0])
 
 
-def pattern(grey_sum: F64, count: int) -> U8:
-    """The binary matrix of a group: OTSU of the mean grey of its ``count`` segments."""
-    return binary_matrix(np.round(grey_sum / count).astype(np.uint8))
+def similarities(stack: U8, reference: U8) -> F64:
+    """``similarity`` of every binary matrix in ``stack`` against ``reference`` (one matrix, or one per
+    matrix of the stack); the clip at 1 only absorbs rounding."""
+    out: F64 = np.clip(pearson_many(stack, reference), 0.0, 1.0)
+    return out
+
+
+def pattern(grey_sum: F64, count: int | F64) -> U8:
+    """Binary matrices of groups: OTSU of the mean grey of each group's ``count`` segments. Works on
+    one sum (px, px) or a stack of them (groups, px, px)."""
+    mean = np.round(np.asarray(grey_sum) / count).astype(np.uint8)
+    return binary_matrices(mean[None])[0] if mean.ndim == 2 else binary_matrices(mean)
 
 
 def sliding_sums(grey: F64, size: int) -> F64:
@@ -106,7 +114,7 @@ class AxisBaseline:
     def group_similarities(self, grey: F64) -> list[float]:
         """Similarity to the reference of every run of ``group_size`` consecutive segments."""
         sums = sliding_sums(grey, self.group_size)
-        return [similarity(pattern(s, self.group_size), self.reference) for s in sums]
+        return [float(v) for v in similarities(pattern(sums, self.group_size), self.reference)]
 
 
 def build_axis(
@@ -130,9 +138,9 @@ def build_axis(
     # Every contiguous group once, wrapping at the end so each segment is held out equally often.
     wrapped = np.concatenate([grey, grey[: group_size - 1]])
     held = sliding_sums(wrapped, group_size)
-    healthy = tuple(
-        similarity(pattern(h, group_size), pattern(total - h, count - group_size)) for h in held
-    )
+    rest = pattern(total[None] - held, count - group_size)
+    mine = pattern(held, group_size)
+    healthy = tuple(similarities(mine, rest).tolist())
     reference_grey = np.round(total / count).astype(np.uint8)
     return AxisBaseline(binary_matrix(reference_grey), reference_grey, value_range, group_size,
                         healthy, between_std, k_fault, k_suspect)

@@ -6,6 +6,7 @@ window's reason says so, so that a log without modes or position still yields wi
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +17,7 @@ from app.logs.model import FlightLog, Series
 Mask = npt.NDArray[np.bool_]
 F64 = npt.NDArray[np.float64]
 GRID_HZ = 10.0
+TRIM_STEP_S = 0.5
 
 # Modes in which the autopilot holds altitude (and mostly position) by itself.
 HOLDING_MODES = frozenset({
@@ -124,15 +126,19 @@ def _speeds(log: FlightLog, grid: F64) -> tuple[F64 | None, F64 | None]:
     return horizontal, vertical
 
 
-def _rolling_median(x: F64, width: int) -> F64:
+def _rolling_median(x: F64, width: int, step: int) -> F64:
+    """Median of the ``width`` samples around each point, computed every ``step`` samples and taken
+    from the nearest: a trim changes over seconds, and a median per grid point would cost more than
+    the rest of the analysis."""
     if x.size < width or width < 2:
         return np.full_like(x, np.nanmedian(x) if x.size else np.nan)
-    windows = np.lib.stride_tricks.sliding_window_view(x, width)
-    out = np.empty_like(x)
-    middle = np.nanmedian(windows, axis=1)
-    half = width // 2
-    out[half : half + middle.size] = middle
-    out[:half], out[half + middle.size :] = middle[0], middle[-1]
+    windows = np.lib.stride_tricks.sliding_window_view(x, width)[:: max(step, 1)]
+    with warnings.catch_warnings():
+        # A window before the first or after the last sample holds only NaN; its trim stays NaN and fails.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        middle = np.nanmedian(windows, axis=1)
+    nearest = np.rint((np.arange(x.size) - width // 2) / max(step, 1)).astype(np.intp)
+    out: F64 = middle[np.clip(nearest, 0, middle.size - 1)]
     return out
 
 
@@ -142,7 +148,8 @@ def _tilt_from_trim(log: FlightLog, grid: F64, cfg: HoverConfig) -> tuple[F64, F
     if roll is None or pitch is None or np.all(np.isnan(roll)):
         return None
     width = int(cfg.trim_window_s * GRID_HZ)
-    roll_trim, pitch_trim = _rolling_median(roll, width), _rolling_median(pitch, width)
+    step = int(GRID_HZ * TRIM_STEP_S)
+    roll_trim, pitch_trim = _rolling_median(roll, width, step), _rolling_median(pitch, width, step)
     from_trim: F64 = np.hypot(roll - roll_trim, pitch - pitch_trim)
     cos_trim = np.cos(np.radians(roll_trim)) * np.cos(np.radians(pitch_trim))
     trim: F64 = np.degrees(np.arccos(np.clip(cos_trim, -1.0, 1.0)))

@@ -9,6 +9,7 @@ matrices are compared with Pearson's r (eq 15). Everything is array code: no loo
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -34,13 +35,15 @@ class SdpParams:
 
 
 def normalize(a: F64, low: float | None = None, high: float | None = None) -> F64:
-    """(a - low) / (high - low) as in eq 6; the window's own min and max unless given (then clipped)."""
-    lo = float(np.min(a)) if low is None else low
-    hi = float(np.max(a)) if high is None else high
+    """(a - low) / (high - low) as in eq 6, along the last axis: each window's own min and max unless
+    given (then clipped). A flat window has no span and maps to zeros."""
+    x = np.asarray(a, np.float64)
+    lo = x.min(axis=-1, keepdims=True) if low is None else np.float64(low)
+    hi = x.max(axis=-1, keepdims=True) if high is None else np.float64(high)
     span = hi - lo
-    if not np.isfinite(span) or span <= 0:
-        return np.zeros_like(a, dtype=np.float64)
-    out = (np.asarray(a, np.float64) - lo) / span
+    ok = np.isfinite(span) & (span > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out: F64 = np.where(ok, (x - lo) / np.where(ok, span, 1.0), 0.0)
     return out if low is None and high is None else np.clip(out, 0.0, 1.0)
 
 
@@ -76,54 +79,121 @@ def dot_xy(unit: F64, params: SdpParams = SdpParams()) -> tuple[F64, F64]:
     return x, y
 
 
+def _blank(count: int, params: SdpParams) -> U8:
+    """Fine canvases (count, side, side) with a dot-radius margin, so that dilating a stack of them
+    never spills one canvas into the next."""
+    side = params.image_px * params.oversample + 2 * params.dot_px
+    return np.zeros((count, side, side), np.uint8)
+
+
+def _to_grey(canvas: U8, params: SdpParams) -> U8:
+    """Dilate the dots (1 = dot) and area-average each fine canvas to image_px x image_px, 0-255."""
+    count, side, _ = canvas.shape
+    pad, px, fine = params.dot_px, params.image_px, params.image_px * params.oversample
+    sheet = canvas.reshape(count * side, side) * np.uint8(255)
+    if pad > 0:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * pad + 1, 2 * pad + 1))
+        sheet = np.asarray(cv2.dilate(sheet, kernel), np.uint8)
+    inner = np.ascontiguousarray(sheet.reshape(count, side, side)[:, pad : pad + fine, pad : pad + fine])
+    # One INTER_AREA over the stacked canvases: each is a whole number of averaging blocks tall.
+    grey = cv2.resize(inner.reshape(count * fine, fine), (px, count * px), interpolation=cv2.INTER_AREA)
+    out: U8 = np.asarray(grey, np.uint8).reshape(count, px, px)
+    return out
+
+
+def _pixel(coordinate: npt.NDArray[np.floating[Any]], fine: int) -> npt.NDArray[np.int32]:
+    """Fine-canvas index of coordinates in [-1, 1]; 1 itself falls in the last pixel."""
+    return np.minimum(((coordinate + 1.0) * (0.5 * fine)).astype(np.int32), fine - 1)
+
+
 def rasterize(x: F64, y: F64, params: SdpParams = SdpParams()) -> U8:
     """Eq 9: the dots drawn on a fine canvas, dilated to dots, area-averaged to image_px x image_px.
 
     The canvas covers the unit disc; 255 means the pixel is fully covered by dots.
     """
-    fine = params.image_px * params.oversample
-    canvas = np.zeros(fine * fine, np.uint8)
+    canvas = _blank(1, params)
+    fine, pad = params.image_px * params.oversample, params.dot_px
     if x.size:
-        col = np.clip(((x + 1.0) * (0.5 * fine)).astype(np.int64), 0, fine - 1)
-        row = np.clip(((1.0 - y) * (0.5 * fine)).astype(np.int64), 0, fine - 1)
-        canvas[row * fine + col] = 255
-    image: npt.NDArray[np.uint8] = canvas.reshape(fine, fine)
-    if params.dot_px > 0:
-        size = 2 * params.dot_px + 1
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-        image = np.asarray(cv2.dilate(image, kernel), dtype=np.uint8)
-    grey = cv2.resize(image, (params.image_px, params.image_px), interpolation=cv2.INTER_AREA)
-    return np.asarray(grey, dtype=np.uint8)
+        canvas[0, _pixel(-y, fine) + pad, _pixel(x, fine) + pad] = 1
+    grey: U8 = _to_grey(canvas, params)[0]
+    return grey
+
+
+def window_greys(windows: F64, params: SdpParams = SdpParams(), low: float | None = None,
+                 high: float | None = None) -> U8:
+    """Grey matrices (windows, px, px) of a stack of equal-length windows (windows, samples).
+
+    Equal to ``rasterize(*dot_xy(normalize(w)))`` for each window, but it draws only the + side of
+    each arm: the - dots of arm i are the + dots of arm m - i mirrored about the x axis, so the
+    canvas is or-ed with its own upside-down copy. Only a dot exactly on a pixel edge can differ.
+    """
+    unit = normalize(np.atleast_2d(windows), low, high)
+    count, n = unit.shape[0], unit.shape[1] - params.lag
+    canvas = _blank(count, params)
+    if n <= 0:
+        return _to_grey(canvas, params)
+    fine, pad = params.image_px * params.oversample, params.dot_px
+    side = canvas.shape[1]
+    offset = np.radians(unit[:, params.lag :] * params.delta_deg)
+    rc, rs = unit[:, :n] * np.cos(offset), unit[:, :n] * np.sin(offset)
+    first = (np.arange(count, dtype=np.int64) * side * side + pad * side + pad)[:, None]
+    flat = canvas.reshape(-1)
+    for arm in np.radians(360.0 * np.arange(params.arms) / params.arms):
+        ca, sa = np.cos(arm), np.sin(arm)
+        x, y = ca * rc - sa * rs, sa * rc + ca * rs
+        flat[first + _pixel(-y, fine) * side + _pixel(x, fine)] = 1
+    inner = canvas[:, pad : pad + fine, pad : pad + fine]
+    inner |= inner[:, ::-1, :].copy()
+    return _to_grey(canvas, params)
 
 
 def window_grey(signal: F64, params: SdpParams = SdpParams(), low: float | None = None,
                 high: float | None = None) -> U8:
     """The grey matrix of one window of samples: normalize (eq 6), place the dots (eqs 7-8), gray."""
-    return rasterize(*dot_xy(normalize(signal, low, high), params), params)
+    grey: U8 = window_greys(np.asarray(signal)[None, :], params, low, high)[0]
+    return grey
+
+
+def otsu_thresholds(greys: U8) -> npt.NDArray[np.intp]:
+    """Eqs 10-12 for a stack of grey matrices (count, ...): per matrix, the grey level tau that
+    maximizes w0 * w1 * (h0 - h1)^2 between the two classes.
+
+    Class 0 is every pixel below tau, class 1 every pixel at or above it (eq 13). With a single grey
+    level in a matrix there is nothing to separate, and tau is that level.
+    """
+    flat = np.asarray(greys, np.uint8).reshape(greys.shape[0], -1)
+    count, pixels = flat.shape
+    if count == 0 or pixels == 0:
+        return np.zeros(count, np.intp)
+    rows = np.arange(count, dtype=np.intp)[:, None] * 256
+    hist = np.bincount((rows + flat).ravel(), minlength=256 * count).reshape(count, 256)
+    hist = hist.astype(np.float64)
+    levels = np.arange(256, dtype=np.float64)
+    w0 = np.cumsum(hist, axis=1)[:, :-1] / pixels  # pixels below tau = 1..255
+    sum0 = np.cumsum(hist * levels, axis=1)[:, :-1]
+    w1 = 1.0 - w0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h0 = sum0 / (w0 * pixels)
+        h1 = (sum0[:, -1:] + hist[:, -1:] * 255.0 - sum0) / (w1 * pixels)
+        g = w0 * w1 * (h0 - h1) ** 2
+    g = np.where((w0 > 0) & (w1 > 0), g, -1.0)
+    tau = np.argmax(g, axis=1) + 1
+    single = g.max(axis=1) < 0
+    tau[single] = flat[single, 0]
+    out: npt.NDArray[np.intp] = tau.astype(np.intp)
+    return out
 
 
 def otsu_threshold(grey: U8) -> int:
-    """Eqs 10-12: the grey level tau that maximizes w0 * w1 * (h0 - h1)^2 between the two classes.
+    """Eqs 10-12 for one grey matrix (see ``otsu_thresholds``)."""
+    return int(otsu_thresholds(np.asarray(grey)[None])[0])
 
-    Class 0 is every pixel below tau, class 1 every pixel at or above it (eq 13). With a single grey
-    level in the image there is nothing to separate, and tau is that level.
-    """
-    hist = np.bincount(grey.ravel(), minlength=256).astype(np.float64)
-    total = hist.sum()
-    if total == 0:
-        return 0
-    levels = np.arange(256, dtype=np.float64)
-    w0 = np.cumsum(hist)[:-1] / total  # pixels below tau = 1..255
-    sum0 = np.cumsum(hist * levels)[:-1]
-    w1 = 1.0 - w0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        h0 = sum0 / (w0 * total)
-        h1 = (sum0[-1] + hist[-1] * 255.0 - sum0) / (w1 * total)
-        g = w0 * w1 * (h0 - h1) ** 2
-    g = np.where((w0 > 0) & (w1 > 0), g, -1.0)
-    if g.max() < 0:
-        return int(grey.ravel()[0])
-    return int(np.argmax(g)) + 1
+
+def binary_matrices(greys: U8) -> U8:
+    """Eqs 13-14 for a stack (count, ...): 1 where a matrix reaches its own OTSU threshold, else 0."""
+    tau = otsu_thresholds(greys).reshape((-1,) + (1,) * (greys.ndim - 1))
+    out: U8 = (greys >= tau).astype(np.uint8)
+    return out
 
 
 def binary_matrix(grey: U8, tau: int | None = None) -> U8:
@@ -134,11 +204,25 @@ def binary_matrix(grey: U8, tau: int | None = None) -> U8:
 
 def pearson(a: npt.ArrayLike, b: npt.ArrayLike) -> float:
     """Eq 15 between two matrices of equal shape; 1.0 for two identical constant matrices."""
-    x = np.asarray(a, np.float64).ravel()
-    y = np.asarray(b, np.float64).ravel()
-    x = x - x.mean()
-    y = y - y.mean()
-    denominator = float(np.sqrt(np.dot(x, x) * np.dot(y, y)))
-    if denominator == 0.0:
-        return 1.0 if np.array_equal(a, b) else 0.0
-    return float(np.dot(x, y) / denominator)
+    return float(pearson_many(np.asarray(a)[None], b)[0])
+
+
+def pearson_many(stack: npt.ArrayLike, b: npt.ArrayLike) -> F64:
+    """Eq 15 of every matrix in ``stack`` (count, ...) against ``b``: one matrix of the same shape, or
+    a stack of ``count`` of them, pair by pair. 1.0 where both are the same constant matrix, 0.0
+    where only one of them is constant."""
+    first, second = np.asarray(stack), np.asarray(b)
+    count = first.shape[0]
+    raw_x = first.reshape(count, -1)
+    raw_y = second.reshape(-1, raw_x.shape[1])
+    x = raw_x - raw_x.mean(axis=1, keepdims=True)
+    y = raw_y - raw_y.mean(axis=1, keepdims=True)
+    denominator = np.sqrt((x * x).sum(axis=1) * (y * y).sum(axis=1))
+    numerator = (x * y).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = numerator / denominator
+    if np.any(denominator == 0.0):
+        same = np.all(raw_x == raw_y, axis=1)
+        r = np.where(denominator == 0.0, np.where(same, 1.0, 0.0), r)
+    out: F64 = np.asarray(r, np.float64)
+    return out

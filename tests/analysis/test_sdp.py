@@ -16,6 +16,7 @@ from app.analysis.sdp import (
     rasterize,
     sdp_points,
     window_grey,
+    window_greys,
 )
 
 
@@ -96,3 +97,37 @@ def test_cartesian_dots_equal_the_polar_ones() -> None:
     assert np.allclose(x, radius * np.cos(np.radians(phi)), atol=1e-12)
     assert np.allclose(y, radius * np.sin(np.radians(phi)), atol=1e-12)
 
+
+
+@pytest.mark.parametrize("params", [SdpParams(), SdpParams(image_px=20), SdpParams(image_px=16, dot_px=0),
+                                    SdpParams(image_px=24, oversample=3, dot_px=2, arms=4, delta_deg=50.0)])
+def test_a_stack_of_windows_draws_what_each_window_alone_draws(params: SdpParams) -> None:
+    # window_greys draws the + side of each arm and mirrors the canvas; rasterize draws every dot.
+    # A range wider than the data keeps every offset above zero, so no dot sits on a pixel edge.
+    windows = np.random.default_rng(11).normal(size=(5, 300))
+    stacked = window_greys(windows, params, low=-10.0, high=10.0)
+    assert stacked.shape == (5, params.image_px, params.image_px)
+    for window, grey in zip(windows, stacked, strict=True):
+        dots = dot_xy(normalize(window, -10.0, 10.0), params)
+        np.testing.assert_array_equal(grey, rasterize(*dots, params))
+        np.testing.assert_array_equal(grey, window_grey(window, params, -10.0, 10.0))
+
+
+def test_mirroring_differs_only_by_the_dots_on_the_horizontal_axis() -> None:
+    # Each window's minimum has offset 0: its dots on arm 0 lie exactly on a row edge, where the
+    # mirrored copy lands one fine row up; nothing else may differ.
+    params = SdpParams(image_px=16, dot_px=0)
+    for window in np.random.default_rng(12).normal(size=(5, 300)):
+        grey, drawn = window_grey(window, params), rasterize(*dot_xy(normalize(window), params), params)
+        rows = np.flatnonzero((grey != drawn).any(axis=1))
+        assert set(rows.tolist()) <= {7, 8}
+        assert int(np.abs(grey.astype(int) - drawn.astype(int)).max()) <= 2 * 255 // 16 + 1
+
+
+def test_area_averaging_is_opencvs_inter_area() -> None:
+    params = SdpParams(image_px=20, oversample=4, dot_px=0)
+    x, y = np.random.default_rng(13).uniform(-1, 1, (2, 3000))
+    fine = np.zeros((80, 80), np.uint8)
+    fine[np.minimum(((1 - y) * 40).astype(int), 79), np.minimum(((x + 1) * 40).astype(int), 79)] = 255
+    expected = cv2.resize(fine, (20, 20), interpolation=cv2.INTER_AREA)
+    np.testing.assert_array_equal(rasterize(x, y, params), expected)
