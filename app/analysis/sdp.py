@@ -103,7 +103,8 @@ def _to_grey(canvas: U8, params: SdpParams) -> U8:
 
 def _pixel(coordinate: npt.NDArray[np.floating[Any]], fine: int) -> npt.NDArray[np.int32]:
     """Fine-canvas index of coordinates in [-1, 1]; 1 itself falls in the last pixel."""
-    return np.minimum(((coordinate + 1.0) * (0.5 * fine)).astype(np.int32), fine - 1)
+    scale = coordinate.dtype.type(0.5 * fine)
+    return np.minimum(((coordinate + 1) * scale).astype(np.int32), fine - 1)
 
 
 def rasterize(x: F64, y: F64, params: SdpParams = SdpParams()) -> U8:
@@ -125,7 +126,8 @@ def window_greys(windows: F64, params: SdpParams = SdpParams(), low: float | Non
 
     Equal to ``rasterize(*dot_xy(normalize(w)))`` for each window, but it draws only the + side of
     each arm: the - dots of arm i are the + dots of arm m - i mirrored about the x axis, so the
-    canvas is or-ed with its own upside-down copy. Only a dot exactly on a pixel edge can differ.
+    canvas is or-ed with its own upside-down copy. Dots are placed in float32, the precision of the
+    logged samples: only a dot on (or within 1e-5 px of) a pixel edge can land differently.
     """
     unit = normalize(np.atleast_2d(windows), low, high)
     count, n = unit.shape[0], unit.shape[1] - params.lag
@@ -134,12 +136,13 @@ def window_greys(windows: F64, params: SdpParams = SdpParams(), low: float | Non
         return _to_grey(canvas, params)
     fine, pad = params.image_px * params.oversample, params.dot_px
     side = canvas.shape[1]
-    offset = np.radians(unit[:, params.lag :] * params.delta_deg)
-    rc, rs = unit[:, :n] * np.cos(offset), unit[:, :n] * np.sin(offset)
+    offset = np.radians(unit[:, params.lag :] * params.delta_deg).astype(np.float32)
+    radius = unit[:, :n].astype(np.float32)
+    rc, rs = radius * np.cos(offset), radius * np.sin(offset)
     first = (np.arange(count, dtype=np.int64) * side * side + pad * side + pad)[:, None]
     flat = canvas.reshape(-1)
     for arm in np.radians(360.0 * np.arange(params.arms) / params.arms):
-        ca, sa = np.cos(arm), np.sin(arm)
+        ca, sa = np.float32(np.cos(arm)), np.float32(np.sin(arm))
         x, y = ca * rc - sa * rs, sa * rc + ca * rs
         flat[first + _pixel(-y, fine) * side + _pixel(x, fine)] = 1
     inner = canvas[:, pad : pad + fine, pad : pad + fine]

@@ -51,9 +51,10 @@ def cut_segments(stream: AccelStream, windows: list[HoverWindow], length: int) -
     A segment never spans a gap between batches; shorter stretches are left out.
     """
     pieces: list[npt.NDArray[np.float32]] = []
+    rate = stream.rate_hz  # a median over every sample: once
     if length >= MIN_SAMPLES:
         t = stream.t_s
-        starts, ends = _runs(t, stream.rate_hz)
+        starts, ends = _runs(t, rate)
         for w in windows:
             lo, hi = np.searchsorted(t, [w.start_s, w.end_s])
             for rs, re_ in zip(starts, ends, strict=True):
@@ -62,6 +63,6 @@ def cut_segments(stream: AccelStream, windows: list[HoverWindow], length: int) -
                     pieces.append(stream.accel_mps2[start : start + length])
     stacked = np.stack(pieces).astype(np.float64) if pieces else np.zeros((0, max(length, 0), 3))
     return Segments(
-        stream.source, stream.instance, stream.rate_hz,
+        stream.source, stream.instance, rate,
         {axis: stacked[:, :, k] for k, axis in enumerate(AXES)},
     )
