@@ -1,0 +1,68 @@
+"""Settings of the service, from the environment (prefix ``PROPWATCH_``) with safe defaults.
+
+Everything the service keeps lives under one data dir: ``blobs/<sha256>`` (the uploaded logs),
+``images/`` (PNG snowflakes), ``tmp/`` (uploads in flight) and, by default, the SQLite database.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from pathlib import Path
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+MIN_SECRET_CHARS = 32
+DEMO_SECRET = "propwatch-demo-secret-do-not-use-in-production"
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="PROPWATCH_", frozen=True)
+
+    data_dir: Path = Path("data")
+    database_url: str | None = None  # default: SQLite in the data dir
+    secret_key: str | None = None  # signs session cookies; required outside demo mode
+    demo: bool = False
+    max_upload_bytes: int = Field(default=512 * 1024 * 1024, gt=0)
+    job_lease_s: float = Field(default=60.0, gt=0)
+    job_max_attempts: int = Field(default=3, ge=1)
+    job_retry_base_s: float = Field(default=5.0, ge=0)
+    worker_poll_s: float = Field(default=1.0, gt=0)
+    session_max_age_s: int = Field(default=14 * 24 * 3600, gt=0)
+    secure_cookies: bool = False  # set behind HTTPS
+
+    @model_validator(mode="after")
+    def _secret_is_safe(self) -> Settings:
+        if self.secret_key is None and not self.demo:
+            return self  # commands without a web server need none; create_app checks again
+        if self.secret_key is not None and len(self.secret_key) < MIN_SECRET_CHARS:
+            raise ValueError(f"PROPWATCH_SECRET_KEY must be at least {MIN_SECRET_CHARS} characters")
+        return self
+
+    @cached_property
+    def db_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'propwatch.db').resolve()}"
+
+    @property
+    def signing_key(self) -> str:
+        """The cookie-signing secret: the configured one, or in demo mode a fixed, public one."""
+        if self.secret_key is not None:
+            return self.secret_key
+        if self.demo:
+            return DEMO_SECRET
+        raise ValueError("PROPWATCH_SECRET_KEY is not set (a random string of 32+ characters; "
+                         "only demo mode runs without one)")
+
+    @property
+    def blobs_dir(self) -> Path:
+        return self.data_dir / "blobs"
+
+    @property
+    def images_dir(self) -> Path:
+        return self.data_dir / "images"
+
+    @property
+    def tmp_dir(self) -> Path:
+        return self.data_dir / "tmp"

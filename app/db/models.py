@@ -1,0 +1,206 @@
+"""Typed SQLAlchemy models. The database holds metadata; log files and PNGs live in the data dir."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any, Literal
+
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+from sqlalchemy.types import TypeDecorator
+
+Role = Literal["viewer", "maintainer", "admin"]
+JobStatus = Literal["queued", "running", "done", "failed"]
+ROLES: tuple[Role, ...] = ("viewer", "maintainer", "admin")
+JOB_STATUSES: tuple[JobStatus, ...] = ("queued", "running", "done", "failed")
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+class UtcDateTime(TypeDecorator[datetime]):
+    """Timezone-aware UTC on every engine: SQLite stores no zone, so it is put back on read."""
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: datetime | None, dialect: Any) -> datetime | None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
+            raise ValueError("naive datetimes are not stored; use UTC")
+        return value.astimezone(UTC)
+
+    def process_result_value(self, value: datetime | None, dialect: Any) -> datetime | None:
+        if value is None:
+            return None
+        return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
+
+
+class Base(DeclarativeBase):
+    type_annotation_map = {datetime: UtcDateTime, dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class User(Base):
+    __tablename__ = "users"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(64), unique=True)
+    password_hash: Mapped[str | None] = mapped_column(String(256))
+    role: Mapped[str] = mapped_column(String(16))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    disabled: Mapped[bool] = mapped_column(Boolean, default=False)
+
+
+class ApiToken(Base):
+    __tablename__ = "api_tokens"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(64))
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)  # sha256 hex; the token is shown once
+    prefix: Mapped[str] = mapped_column(String(12))  # enough to recognise a token in a list
+    role: Mapped[str] = mapped_column(String(16))
+    created_by_id: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    last_used_at: Mapped[datetime | None]
+    revoked_at: Mapped[datetime | None]
+
+
+class Airframe(Base):
+    __tablename__ = "airframes"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(128), unique=True)
+    board_id: Mapped[str | None] = mapped_column(String(128), unique=True)  # from the log, when it has one
+    frame: Mapped[str | None] = mapped_column(String(64))
+    firmware: Mapped[str | None] = mapped_column(String(128))
+    notes: Mapped[str] = mapped_column(Text, default="")
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    logs: Mapped[list[FlightLog]] = relationship(back_populates="airframe")
+    baselines: Mapped[list[Baseline]] = relationship(back_populates="airframe")
+
+
+class FlightLog(Base):
+    __tablename__ = "flight_logs"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    sha256: Mapped[str] = mapped_column(String(64), unique=True)
+    original_name: Mapped[str] = mapped_column(String(255))  # sanitized
+    size_bytes: Mapped[int] = mapped_column(Integer)
+    format: Mapped[str] = mapped_column(String(32))
+    uploader: Mapped[str | None] = mapped_column(String(64))  # user or token name
+    uploaded_at: Mapped[datetime] = mapped_column(default=utcnow)
+    flight_start_utc: Mapped[datetime | None]
+    duration_s: Mapped[float | None] = mapped_column(Float)
+    airframe_name_given: Mapped[str | None] = mapped_column(String(128))
+    airframe_id: Mapped[int | None] = mapped_column(
+        ForeignKey("airframes.id", ondelete="SET NULL"), index=True
+    )
+
+    airframe: Mapped[Airframe | None] = relationship(back_populates="logs")
+    jobs: Mapped[list[Job]] = relationship(back_populates="log", cascade="all, delete-orphan")
+    analyses: Mapped[list[Analysis]] = relationship(back_populates="log", cascade="all, delete-orphan",
+                                                    order_by="Analysis.id")
+
+
+class Job(Base):
+    __tablename__ = "jobs"
+    __table_args__ = (Index("ix_jobs_claim", "status", "run_after"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    kind: Mapped[str] = mapped_column(String(32))  # "analyze"
+    log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"), index=True)
+    status: Mapped[str] = mapped_column(String(16), default="queued")
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    max_attempts: Mapped[int] = mapped_column(Integer, default=3)
+    run_after: Mapped[datetime] = mapped_column(default=utcnow)  # backoff between attempts
+    lease_until: Mapped[datetime | None]
+    worker: Mapped[str | None] = mapped_column(String(128))
+    last_error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    started_at: Mapped[datetime | None]
+    finished_at: Mapped[datetime | None]
+
+    log: Mapped[FlightLog] = relationship(back_populates="jobs")
+
+
+class Baseline(Base):
+    __tablename__ = "baselines"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    airframe_id: Mapped[int] = mapped_column(ForeignKey("airframes.id", ondelete="CASCADE"), index=True)
+    note: Mapped[str] = mapped_column(Text, default="")
+    created_by: Mapped[str | None] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    active: Mapped[bool] = mapped_column(Boolean, default=True)
+    engine_version: Mapped[str] = mapped_column(String(16))
+    params: Mapped[dict[str, Any]]
+    stats: Mapped[dict[str, Any]]  # per axis: healthy_mean, healthy_std, threshold
+    reference: Mapped[dict[str, Any]]  # everything needed to score against it again
+
+    airframe: Mapped[Airframe] = relationship(back_populates="baselines")
+    sources: Mapped[list[BaselineLog]] = relationship(cascade="all, delete-orphan")
+
+
+class BaselineLog(Base):
+    __tablename__ = "baseline_logs"
+
+    baseline_id: Mapped[int] = mapped_column(ForeignKey("baselines.id", ondelete="CASCADE"), primary_key=True)
+    log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"), primary_key=True)
+
+
+class Analysis(Base):
+    __tablename__ = "analyses"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"), index=True)
+    baseline_id: Mapped[int | None] = mapped_column(ForeignKey("baselines.id", ondelete="SET NULL"))
+    engine_version: Mapped[str] = mapped_column(String(16))
+    params: Mapped[dict[str, Any]]
+    status: Mapped[str] = mapped_column(String(16))  # ok | no_hover | no_baseline
+    verdict: Mapped[str] = mapped_column(String(16))
+    reason: Mapped[str] = mapped_column(Text)
+    stream: Mapped[str | None] = mapped_column(String(64))
+    hover_windows: Mapped[list[Any]]
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    log: Mapped[FlightLog] = relationship(back_populates="analyses")
+    axes: Mapped[list[AxisResult]] = relationship(cascade="all, delete-orphan", order_by="AxisResult.axis")
+
+
+class AxisResult(Base):
+    __tablename__ = "axis_results"
+    __table_args__ = (UniqueConstraint("analysis_id", "axis"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    analysis_id: Mapped[int] = mapped_column(ForeignKey("analyses.id", ondelete="CASCADE"))
+    axis: Mapped[str] = mapped_column(String(1))
+    similarity: Mapped[float] = mapped_column(Float)
+    threshold: Mapped[float] = mapped_column(Float)
+    suspect_below: Mapped[float] = mapped_column(Float)
+    verdict: Mapped[str] = mapped_column(String(16))
+    image_path: Mapped[str | None] = mapped_column(String(255))  # relative to the data dir
+
+
+class AuditEvent(Base):
+    __tablename__ = "audit_events"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
+    actor: Mapped[str | None] = mapped_column(String(64))
+    action: Mapped[str] = mapped_column(String(32))  # upload, delete, set_baseline, rename, merge, ...
+    target: Mapped[str] = mapped_column(String(255))
+    detail: Mapped[dict[str, Any]] = mapped_column(default=dict)
