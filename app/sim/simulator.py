@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Literal
@@ -45,6 +45,7 @@ class FlightOptions:
     mass_kg: float | None = None
     kf: float | None = None
     sample_rate_hz: float = 2000.0  # accelerometer backend rate (INS_FAST_SAMPLE), 1-8 kHz
+    vibration_scale: float = 1.0  # times the airframe's broadband frame vibration: imbalance against noise
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,8 @@ def _check(options: FlightOptions, airframe: Airframe) -> None:
         raise SimulationError("--sample-rate must be 1000..8000 Hz")
     if not 0 <= options.wind_mps <= 10:
         raise SimulationError("--wind must be 0..10 m/s")
+    if not 0 <= options.vibration_scale <= 10:
+        raise SimulationError("vibration_scale must be 0..10")
     if not 0.15 <= airframe.hover_throttle <= 0.75:
         share = 100 * airframe.hover_throttle
         raise SimulationError(f"this airframe needs {share:.0f} % of its thrust to hover (15-75 % flies): "
@@ -116,6 +119,9 @@ def simulate_flight(
                 mass_kg=options.mass_kg, kf=options.kf, sample_rate_hz=options.sample_rate_hz,
             )
     _check(options, airframe)
+    if options.vibration_scale != 1.0:  # left alone at 1.0: the default flight stays byte for byte the same
+        x, y, z, k = (*airframe.frame_noise_density, options.vibration_scale)
+        airframe = replace(airframe, frame_noise_density=(x * k, y * k, z * k))
     streams = np.random.SeedSequence([options.seed, 0xF17E]).spawn(4)
     plan_rng, wind_rng, flight_rng, log_rng = (np.random.default_rng(s) for s in streams)
     plan = make_plan(plan_rng, options.duration_s, altitude_m=options.altitude_m,

@@ -1,0 +1,76 @@
+"""Baselines as plain JSON-able dicts, so the service can keep them and score against them later.
+
+The dict names the engine version that built it; a baseline of another engine is refused rather
+than silently scored with different rules.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from app.analysis import ENGINE_VERSION
+from app.analysis.baseline import AxisBaseline, Range
+from app.analysis.hover import HoverConfig
+from app.analysis.pipeline import AnalysisConfig, Baseline
+from app.analysis.sdp import SdpParams
+from app.errors import AnalysisError
+
+
+def _axis_dict(axis: AxisBaseline) -> dict[str, Any]:
+    return {
+        "reference": axis.reference.tolist(),
+        "reference_grey": axis.reference_grey.tolist(),
+        "value_range": [axis.value_range.low, axis.value_range.high],
+        "group_size": axis.group_size,
+        "healthy": list(axis.healthy),
+        "between_std": axis.between_std,
+        "k_fault": axis.k_fault,
+        "k_suspect": axis.k_suspect,
+    }
+
+
+def baseline_to_dict(baseline: Baseline) -> dict[str, Any]:
+    return {
+        "engine": ENGINE_VERSION,
+        "files": list(baseline.files),
+        "source": baseline.source,
+        "rate_hz": baseline.rate_hz,
+        "segment_samples": baseline.segment_samples,
+        "config": asdict(baseline.config),
+        "axes": {name: _axis_dict(axis) for name, axis in baseline.axes.items()},
+    }
+
+
+def _axis(data: dict[str, Any]) -> AxisBaseline:
+    low, high = data["value_range"]
+    return AxisBaseline(
+        reference=np.asarray(data["reference"], np.uint8),
+        reference_grey=np.asarray(data["reference_grey"], np.uint8),
+        value_range=Range(low, high),
+        group_size=int(data["group_size"]),
+        healthy=tuple(float(v) for v in data["healthy"]),
+        between_std=float(data["between_std"]),
+        k_fault=float(data["k_fault"]),
+        k_suspect=float(data["k_suspect"]),
+    )
+
+
+def baseline_from_dict(data: dict[str, Any]) -> Baseline:
+    """The Baseline a dict of ``baseline_to_dict`` describes; AnalysisError for another engine's."""
+    if data.get("engine") != ENGINE_VERSION:
+        raise AnalysisError(f"the baseline was built by engine {data.get('engine')}, this is engine "
+                            f"{ENGINE_VERSION}: build it again from its flights")
+    config = dict(data["config"])
+    config["sdp"] = SdpParams(**config["sdp"])
+    config["hover"] = HoverConfig(**config["hover"])
+    return Baseline(
+        files=tuple(data["files"]),
+        source=str(data["source"]),
+        rate_hz=float(data["rate_hz"]),
+        segment_samples=int(data["segment_samples"]),
+        config=AnalysisConfig(**config),
+        axes={name: _axis(axis) for name, axis in data["axes"].items()},
+    )

@@ -1,0 +1,102 @@
+"""Airframes: found by the board identity a log carries, or by the name given at upload."""
+
+from __future__ import annotations
+
+import re
+import unicodedata
+
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session
+
+from app.db.models import Airframe, Baseline, FlightLog
+from app.errors import ConflictError, InputError, NotFoundError
+from app.services import audit
+
+MAX_NAME_CHARS = 64
+_NAME = re.compile(r"[\w .,:()#/+-]+")
+
+
+def clean_name(name: str) -> str:
+    """An airframe name as stored: trimmed, normalised; InputError for anything a page could not show
+    plainly (control characters, markup, over MAX_NAME_CHARS)."""
+    text = unicodedata.normalize("NFKC", name).strip()
+    if not text:
+        raise InputError("the airframe name is empty")
+    if len(text) > MAX_NAME_CHARS:
+        raise InputError(f"the airframe name is longer than {MAX_NAME_CHARS} characters")
+    if not _NAME.fullmatch(text):
+        raise InputError("the airframe name may hold letters, digits, spaces and . , : ( ) # / + - _ only")
+    return text
+
+
+def get(*, session: Session, airframe_id: int) -> Airframe:
+    airframe = session.get(Airframe, airframe_id)
+    if airframe is None:
+        raise NotFoundError(f"no airframe {airframe_id}")
+    return airframe
+
+
+def by_name(*, session: Session, name: str, create: bool) -> Airframe | None:
+    """The airframe called ``name`` (cleaned); created when asked and missing."""
+    cleaned = clean_name(name)
+    airframe = session.scalar(select(Airframe).where(Airframe.name == cleaned))
+    if airframe is None and create:
+        airframe = Airframe(name=cleaned)
+        session.add(airframe)
+        session.flush()
+    return airframe
+
+
+def for_board(*, session: Session, board_id: str, name_hint: str, frame: str | None,
+              firmware: str | None) -> Airframe:
+    """The airframe of a flight controller board, created on its first log under a free name."""
+    airframe = session.scalar(select(Airframe).where(Airframe.board_id == board_id))
+    if airframe is None:
+        name, n = name_hint, 1
+        while session.scalar(select(Airframe.id).where(Airframe.name == name)) is not None:
+            n += 1
+            name = f"{name_hint} ({n})"
+        airframe = Airframe(name=name, board_id=board_id)
+        session.add(airframe)
+    airframe.frame = frame or airframe.frame
+    airframe.firmware = firmware or airframe.firmware
+    session.flush()
+    return airframe
+
+
+def rename(*, session: Session, airframe_id: int, name: str, actor: str | None) -> Airframe:
+    """Give an airframe a new, unused name."""
+    airframe = get(session=session, airframe_id=airframe_id)
+    cleaned = clean_name(name)
+    taken = session.scalar(select(Airframe.id).where(Airframe.name == cleaned, Airframe.id != airframe_id))
+    if taken is not None:
+        raise ConflictError(f"another airframe is already called {cleaned!r}")
+    audit.record(session=session, actor=actor, action="rename", target=f"airframe {airframe_id}",
+                 detail={"from": airframe.name, "to": cleaned})
+    airframe.name = cleaned
+    return airframe
+
+
+def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None) -> Airframe:
+    """Two airframes that are the same drone: every log and baseline of ``drop_id`` moves to
+    ``keep_id``, which keeps its own active baseline; ``drop_id`` is deleted."""
+    if keep_id == drop_id:
+        raise InputError("an airframe cannot be merged into itself")
+    keep, drop = get(session=session, airframe_id=keep_id), get(session=session, airframe_id=drop_id)
+    if keep.board_id and drop.board_id and keep.board_id != drop.board_id:
+        raise ConflictError("the two airframes carry different flight controller boards")
+    keep_has_active = session.scalar(
+        select(Baseline.id).where(Baseline.airframe_id == keep_id, Baseline.active)) is not None
+    moved = len(drop.baselines)
+    session.execute(
+        update(Baseline).where(Baseline.airframe_id == drop_id)
+        .values(airframe_id=keep_id, **({"active": False} if keep_has_active else {}))
+    )
+    session.execute(update(FlightLog).where(FlightLog.airframe_id == drop_id).values(airframe_id=keep_id))
+    board = drop.board_id
+    audit.record(session=session, actor=actor, action="merge", target=f"airframe {keep_id}",
+                 detail={"merged": drop_id, "merged_name": drop.name, "baselines": moved})
+    session.delete(drop)
+    session.flush()
+    keep.board_id = keep.board_id or board
+    return keep

@@ -1,0 +1,133 @@
+"""Run one analysis job: read the kept log, find its airframe, score it against the active baseline,
+write the PNGs, and store the result with the job's completion in one short transaction."""
+
+from __future__ import annotations
+
+import logging
+import re
+import secrets
+from pathlib import Path
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.analysis import ENGINE_VERSION
+from app.analysis.pipeline import Baseline as EngineBaseline
+from app.analysis.pipeline import FlightResult, analyze_flight
+from app.analysis.render import render_axis_png
+from app.analysis.stored import baseline_from_dict
+from app.config import Settings
+from app.db.models import Airframe, Analysis, AxisResult, Baseline, FlightLog, Job
+from app.errors import LogFormatError
+from app.logs import FlightLog as ParsedLog
+from app.logs import read_log
+from app.services import airframes, jobs
+from app.storage import blob_path
+
+log = logging.getLogger(__name__)
+_HINT = re.compile(r"[^\w .-]+")
+
+
+class PermanentJobError(Exception):
+    """A job that can never succeed (an unreadable log): failed at once, not retried."""
+
+
+def _identify(session: Session, row: FlightLog, flight: ParsedLog) -> None:
+    """Attach the log to its airframe: the board it was flown with decides; a board seen for the
+    first time joins the airframe named at upload, or gets an airframe of its own."""
+    identity = flight.identity
+    row.duration_s = flight.duration_s
+    row.flight_start_utc = flight.utc_start
+    if not identity.board_id:
+        return  # only the name given at upload, if any, can tell
+    known = session.scalar(select(Airframe).where(Airframe.board_id == identity.board_id))
+    named = row.airframe
+    if known is None and named is not None and named.board_id is None:
+        named.board_id = identity.board_id
+        known = named
+    if known is None:
+        hint = _HINT.sub("_", f"{identity.board_type or 'airframe'} {identity.board_id[-6:]}")
+        known = airframes.for_board(session=session, board_id=identity.board_id, name_hint=hint[:48],
+                                    frame=identity.frame, firmware=identity.firmware)
+    known.frame = identity.frame or known.frame
+    known.firmware = identity.firmware or known.firmware
+    row.airframe_id = known.id
+    session.flush()
+
+
+def _active_baseline(session: Session,
+                     airframe_id: int | None) -> tuple[Baseline | None, EngineBaseline | None]:
+    if airframe_id is None:
+        return None, None
+    stored = session.scalar(select(Baseline).where(Baseline.airframe_id == airframe_id, Baseline.active))
+    if stored is None:
+        return None, None
+    return stored, baseline_from_dict(stored.reference)
+
+
+def _images(settings: Settings, log_id: int, result: FlightResult,
+            baseline: EngineBaseline) -> dict[str, str]:
+    folder = settings.images_dir / str(log_id)
+    folder.mkdir(parents=True, exist_ok=True)
+    key = secrets.token_hex(6)  # every analysis its own files: old results keep their pictures
+    paths = {}
+    for axis in result.axes:
+        relative = Path("images", str(log_id), f"{key}_{axis}.png")
+        (settings.data_dir / relative).write_bytes(render_axis_png(result, baseline, axis))
+        paths[axis] = relative.as_posix()
+    return paths
+
+
+def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, worker: str) -> bool:
+    """Analyse the log of a claimed job; False when the job was taken over meanwhile (nothing stored).
+
+    PermanentJobError for a log that cannot be read; other errors are worth a retry.
+    """
+    with factory() as session:
+        job = session.get(Job, job_id)
+        if job is None:
+            return False
+        log_id, path = job.log_id, blob_path(settings, job.log.sha256)
+    try:
+        flight = read_log(path)
+    except LogFormatError as err:
+        raise PermanentJobError(str(err)) from None
+    with factory() as session, session.begin():
+        row = session.get(FlightLog, log_id)
+        if row is None:
+            return False  # deleted meanwhile
+        _identify(session, row, flight)
+        stored, baseline = _active_baseline(session, row.airframe_id)
+        airframe_id = row.airframe_id
+    result = analyze_flight(flight, baseline) if baseline is not None else None
+    images = _images(settings, log_id, result, baseline) if result and baseline and result.axes else {}
+    with factory() as session:
+        if not jobs.finish(session=session, job_id=job_id, worker=worker):
+            session.rollback()
+            for relative in images.values():
+                (settings.data_dir / relative).unlink(missing_ok=True)
+            return False
+        session.add(_analysis_row(log_id, stored, baseline, result, airframe_id, images))
+        session.commit()
+    return True
+
+
+def _analysis_row(log_id: int, stored: Baseline | None, baseline: EngineBaseline | None,
+                  result: FlightResult | None, airframe_id: int | None, images: dict[str, str]) -> Analysis:
+    if result is None or baseline is None:
+        why = ("the airframe has no baseline yet: mark healthy flights as its baseline"
+               if airframe_id is not None else
+               "the log names no flight controller board and no airframe was given at upload")
+        return Analysis(log_id=log_id, baseline_id=None, engine_version=ENGINE_VERSION, params={},
+                        status="no_baseline", verdict="unknown", reason=why, stream=None, hover_windows=[])
+    windows = [{"start_s": w.start_s, "end_s": w.end_s, "reason": w.reason} for w in result.windows]
+    row = Analysis(log_id=log_id, baseline_id=stored.id if stored else None, engine_version=ENGINE_VERSION,
+                   params=baseline.config.as_dict(),
+                   status="ok" if result.axes else "no_hover", verdict=result.verdict, reason=result.reason,
+                   stream=result.stream, hover_windows=windows)
+    row.axes = [AxisResult(axis=axis, similarity=score.similarity, threshold=score.threshold,
+                           suspect_below=score.suspect_below, verdict=score.verdict,
+                           image_path=images.get(axis))
+                for axis, score in sorted(result.axes.items())]
+    return row
+

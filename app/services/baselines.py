@@ -1,0 +1,67 @@
+"""Baselines: healthy flights of one airframe, chosen by a maintainer; setting one re-scores the
+airframe's flights in the background, and the previous baseline stays in the history."""
+
+from __future__ import annotations
+
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session
+
+from app.analysis import ENGINE_VERSION
+from app.analysis.pipeline import build_baseline
+from app.analysis.stored import baseline_to_dict
+from app.analyze import baseline_dict
+from app.config import Settings
+from app.db.models import Baseline, BaselineLog, FlightLog, Job
+from app.errors import InputError, LogFormatError, NotFoundError
+from app.logs import read_log
+from app.services import airframes, audit, jobs
+from app.storage import blob_path
+
+MAX_NOTE_CHARS = 500
+
+
+def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_ids: list[int], note: str,
+                 actor: str | None) -> Baseline:
+    """Make the given flights of an airframe its active baseline and queue every flight of it again.
+
+    AnalysisError when the flights hold too little hover; nothing changes then.
+    """
+    airframe = airframes.get(session=session, airframe_id=airframe_id)
+    ids = sorted(set(log_ids))
+    if not ids:
+        raise InputError("a baseline needs at least one flight")
+    if len(note) > MAX_NOTE_CHARS:
+        raise InputError(f"the note is longer than {MAX_NOTE_CHARS} characters")
+    rows = session.scalars(select(FlightLog).where(FlightLog.id.in_(ids))).all()
+    missing = sorted(set(ids) - {r.id for r in rows})
+    if missing:
+        raise NotFoundError(f"no log {missing[0]}")
+    foreign = [r.id for r in rows if r.airframe_id != airframe.id]
+    if foreign:
+        raise InputError(f"log {foreign[0]} is not a flight of airframe {airframe.name!r}")
+    parsed = []
+    for row in rows:
+        try:
+            parsed.append(read_log(blob_path(settings, row.sha256)))
+        except LogFormatError as err:
+            raise InputError(f"log {row.id} cannot be a baseline: {err}") from None
+    engine = build_baseline(parsed)
+    stats = baseline_dict(engine)["axes"]
+    session.execute(update(Baseline).where(Baseline.airframe_id == airframe.id, Baseline.active)
+                    .values(active=False))
+    stored = Baseline(airframe_id=airframe.id, note=note.strip(), created_by=actor, active=True,
+                      engine_version=ENGINE_VERSION, params=engine.config.as_dict(), stats=stats,
+                      reference=baseline_to_dict(engine))
+    stored.sources = [BaselineLog(log_id=r.id) for r in rows]
+    session.add(stored)
+    # a running job may still score against the old baseline: only a queued one is up to date
+    flights = select(FlightLog.id).where(FlightLog.airframe_id == airframe.id)
+    queued = set(session.scalars(select(Job.log_id).where(Job.status == "queued", Job.log_id.in_(flights))))
+    for log_id in session.scalars(flights):
+        if log_id not in queued:
+            jobs.enqueue(session=session, log_id=log_id, max_attempts=settings.job_max_attempts)
+    session.flush()
+    audit.record(session=session, actor=actor, action="set_baseline", target=f"airframe {airframe.id}",
+                 detail={"baseline": stored.id, "logs": ids, "note": stored.note})
+    session.commit()
+    return stored

@@ -1,0 +1,65 @@
+"""Ingest one upload: streamed to disk while hashed, checked, kept once, queued for analysis."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from app.config import Settings
+from app.db.models import FlightLog
+from app.logs.sniff import sniff
+from app.services import airframes, audit, jobs
+from app.storage import keep_upload, safe_filename, stage_upload
+
+
+@dataclass(frozen=True)
+class Ingested:
+    log: FlightLog
+    created: bool  # False: the same bytes were uploaded before
+
+
+def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[bytes], filename: str | None,
+                  airframe_name: str | None, uploader: str | None) -> Ingested:
+    """Keep an uploaded log and queue its analysis; the same bytes again return the stored log.
+
+    Nothing is stored unless the bytes are a flight log of a known format (magic bytes, not the
+    name), within the size limit, with a valid airframe name if one is given.
+    """
+    name = airframe_name.strip() if airframe_name and airframe_name.strip() else None
+    if name is not None:
+        name = airframes.clean_name(name)  # refuse before reading the body
+    staged = stage_upload(chunks, settings)
+    try:
+        existing = session.scalar(select(FlightLog).where(FlightLog.sha256 == staged.sha256))
+        if existing is not None:
+            staged.path.unlink(missing_ok=True)
+            return Ingested(existing, created=False)
+        fmt = sniff(str(staged.path))
+        airframe = airframes.by_name(session=session, name=name, create=True) if name else None
+        log = FlightLog(sha256=staged.sha256, original_name=safe_filename(filename),
+                        size_bytes=staged.size_bytes, format=fmt, uploader=uploader,
+                        airframe_name_given=name, airframe_id=airframe.id if airframe else None)
+        session.add(log)
+        session.flush()
+        jobs.enqueue(session=session, log_id=log.id, max_attempts=settings.job_max_attempts)
+        audit.record(session=session, actor=uploader, action="upload", target=f"log {log.id}",
+                     detail={"file": log.original_name, "sha256": log.sha256, "bytes": log.size_bytes})
+        keep_upload(staged, settings)  # before the commit: a committed row always has its blob
+        session.commit()
+    except IntegrityError:
+        # the same bytes arrived at the same moment in another request, and that one committed first
+        session.rollback()
+        staged.path.unlink(missing_ok=True)
+        winner = session.scalar(select(FlightLog).where(FlightLog.sha256 == staged.sha256))
+        if winner is None:
+            raise
+        return Ingested(winner, created=False)
+    except BaseException:
+        session.rollback()
+        staged.path.unlink(missing_ok=True)
+        raise
+    return Ingested(log, created=True)

@@ -1,0 +1,132 @@
+"""The job queue in the database: atomic claims with a lease, renewals, retries with backoff.
+
+A worker that dies holds its job only until the lease runs out; then any worker claims it again.
+Results are committed together with the job's completion, and only while the worker still owns the
+job (``finish``), so a job whose lease was lost and taken over is never completed twice.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime, timedelta
+from typing import Any, cast
+
+from sqlalchemy import ColumnElement, CursorResult, and_, or_, select, update
+from sqlalchemy.orm import Session
+
+from app.db.models import Job, utcnow
+
+ANALYZE = "analyze"
+
+
+def enqueue(*, session: Session, log_id: int, max_attempts: int, kind: str = ANALYZE) -> Job:
+    """Queue a job in the caller's transaction."""
+    job = Job(kind=kind, log_id=log_id, status="queued", max_attempts=max_attempts, run_after=utcnow())
+    session.add(job)
+    return job
+
+
+def _claimable(now: datetime) -> ColumnElement[bool]:
+    return or_(
+        and_(Job.status == "queued", Job.run_after <= now),
+        and_(Job.status == "running", Job.lease_until < now, Job.attempts < Job.max_attempts),
+    )
+
+
+def _rows(result: Any) -> int:
+    return int(cast(CursorResult[Any], result).rowcount)
+
+
+def claim(*, session: Session, worker: str, lease_s: float, now: datetime | None = None) -> Job | None:
+    """Take the oldest job that is queued and due, or whose lease ran out; commits at once.
+
+    One UPDATE decides: on PostgreSQL the candidate row is locked with SKIP LOCKED, so concurrent
+    workers pick different jobs; SQLite runs one writer at a time, and the UPDATE re-checks the
+    condition, so two workers can never both win the same row.
+    """
+    now = now or utcnow()
+    candidate = (
+        select(Job.id).where(_claimable(now)).order_by(Job.run_after, Job.id).limit(1)
+        .with_for_update(skip_locked=True).scalar_subquery()
+    )
+    claimed = session.execute(
+        update(Job)
+        .where(Job.id == candidate, _claimable(now))
+        .values(status="running", worker=worker, lease_until=now + timedelta(seconds=lease_s),
+                attempts=Job.attempts + 1, started_at=now)
+        .returning(Job.id)
+        .execution_options(synchronize_session=False)
+    ).scalar_one_or_none()
+    session.commit()
+    return None if claimed is None else session.get(Job, claimed, populate_existing=True)
+
+
+def renew(*, session: Session, job_id: int, worker: str, lease_s: float) -> bool:
+    """Extend the lease of a job this worker still owns; False when it was lost to another worker."""
+    now = utcnow()
+    result = session.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.worker == worker, Job.status == "running")
+        .values(lease_until=now + timedelta(seconds=lease_s))
+        .execution_options(synchronize_session=False)
+    )
+    session.commit()
+    return _rows(result) > 0
+
+
+def finish(*, session: Session, job_id: int, worker: str) -> bool:
+    """Mark the job done inside the caller's transaction, only if this worker still owns it.
+
+    The caller adds its results to the same transaction and rolls back when this returns False.
+    """
+    result = session.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.worker == worker, Job.status == "running")
+        .values(status="done", finished_at=utcnow(), lease_until=None, last_error=None)
+        .execution_options(synchronize_session=False)
+    )
+    return _rows(result) > 0
+
+
+def fail(*, session: Session, job_id: int, worker: str, error: str, retry_base_s: float) -> str | None:
+    """Record a failed attempt: queue it again after a backoff, or fail it for good after the last
+    attempt. Returns the new status, or None when the job was no longer this worker's."""
+    job = session.get(Job, job_id, populate_existing=True)
+    if job is None or job.worker != worker or job.status != "running":
+        session.rollback()
+        return None
+    job.last_error = error[:2000]
+    job.lease_until = None
+    if job.attempts >= job.max_attempts:
+        job.status, job.finished_at = "failed", utcnow()
+    else:
+        job.status = "queued"
+        job.run_after = utcnow() + timedelta(seconds=retry_base_s * 2 ** (job.attempts - 1))
+    session.commit()
+    return job.status
+
+
+def release(*, session: Session, job_id: int, worker: str) -> bool:
+    """Give a job back unfinished (the worker is stopping): queued again, the attempt not counted."""
+    result = session.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.worker == worker, Job.status == "running")
+        .values(status="queued", worker=None, lease_until=None, attempts=Job.attempts - 1,
+                run_after=utcnow())
+        .execution_options(synchronize_session=False)
+    )
+    session.commit()
+    return _rows(result) > 0
+
+
+def give_up_expired(*, session: Session, now: datetime | None = None) -> int:
+    """Fail jobs whose lease ran out after their last allowed attempt, so they stop being claimed."""
+    now = now or utcnow()
+    result = session.execute(
+        update(Job)
+        .where(Job.status == "running", Job.lease_until < now, Job.attempts >= Job.max_attempts)
+        .values(status="failed", finished_at=now, lease_until=None,
+                last_error="the worker stopped responding on the last attempt")
+        .execution_options(synchronize_session=False)
+    )
+    session.commit()
+    return _rows(result)

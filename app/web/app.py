@@ -1,0 +1,64 @@
+"""``create_app(settings)``: the FastAPI application on one database and one data dir."""
+
+from __future__ import annotations
+
+import hashlib
+from functools import cache
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+from fastapi.templating import Jinja2Templates
+from sqlalchemy import Engine, text
+from starlette.middleware.sessions import SessionMiddleware
+
+from app.config import Settings
+from app.db.engine import make_engine, session_factory
+from app.storage import ensure_dirs
+from app.web import errors
+
+ROOT = Path(__file__).resolve().parents[2]
+TEMPLATES_DIR = ROOT / "templates"
+STATIC_DIR = ROOT / "static"
+SESSION_COOKIE = "propwatch_session"
+
+
+@cache
+def _static_version(path: str) -> str:
+    return hashlib.sha256((STATIC_DIR / path).read_bytes()).hexdigest()[:12]
+
+
+def static_url(path: str) -> str:
+    """A static file's URL with its content hash, so browsers may cache it for good."""
+    return f"/static/{path}?v={_static_version(path)}"
+
+
+def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
+    """The application; the schema must already be at head (``propwatch migrate`` or ``serve``)."""
+    ensure_dirs(settings)
+    engine = engine or make_engine(settings.db_url)
+    app = FastAPI(title="propwatch", version="0.1.0",
+                  description="Propeller damage from flight logs: uploads, analyses, baselines, history.")
+    app.state.settings = settings
+    app.state.engine = engine
+    app.state.session_factory = session_factory(engine)
+    templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
+    templates.env.globals["static_url"] = static_url
+    app.state.templates = templates
+    app.add_middleware(SessionMiddleware, secret_key=settings.signing_key, session_cookie=SESSION_COOKIE,
+                       max_age=settings.session_max_age_s, same_site="lax",
+                       https_only=settings.secure_cookies)
+    app.mount("/static", StaticFiles(directory=str(STATIC_DIR)), name="static")
+    errors.install(app)
+
+    @app.get("/healthz", include_in_schema=False)
+    def healthz(request: Request) -> JSONResponse:
+        try:
+            with request.app.state.engine.connect() as conn:
+                conn.execute(text("SELECT 1"))
+        except Exception as err:  # any database failure means: not ready
+            return JSONResponse({"status": "unavailable", "detail": type(err).__name__}, status_code=503)
+        return JSONResponse({"status": "ok"})
+
+    return app

@@ -1,0 +1,95 @@
+"""Request dependencies: settings, a database session per request, and who is asking.
+
+A request is authenticated by ``Authorization: Bearer <token>`` or by the signed session cookie of a
+logged-in browser. Unsafe requests that rely on the cookie must carry the session's CSRF token (form
+field ``csrf_token`` or header ``X-CSRF-Token``): a bearer token cannot be sent by another site.
+"""
+
+from __future__ import annotations
+
+import secrets
+from collections.abc import Callable, Iterator
+from typing import Annotated
+
+from fastapi import Depends, Request
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.config import Settings
+from app.errors import AuthError, ForbiddenError
+from app.services import users
+from app.services.users import Principal
+
+SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+CSRF_FIELD = "csrf_token"
+CSRF_HEADER = "x-csrf-token"
+
+
+def get_settings(request: Request) -> Settings:
+    settings: Settings = request.app.state.settings
+    return settings
+
+
+def get_session(request: Request) -> Iterator[Session]:
+    factory: sessionmaker[Session] = request.app.state.session_factory
+    with factory() as session:
+        yield session
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+SessionDep = Annotated[Session, Depends(get_session)]
+
+
+def csrf_token(request: Request) -> str:
+    """The session's CSRF token, made on first use."""
+    token = request.session.get(CSRF_FIELD)
+    if not isinstance(token, str):
+        token = secrets.token_urlsafe(32)
+        request.session[CSRF_FIELD] = token
+    return token
+
+
+async def _check_csrf(request: Request) -> None:
+    expected = request.session.get(CSRF_FIELD)
+    sent = request.headers.get(CSRF_HEADER)
+    if sent is None and request.headers.get("content-type", "").startswith(
+            ("application/x-www-form-urlencoded", "multipart/form-data")):
+        form = await request.form()
+        value = form.get(CSRF_FIELD)
+        sent = value if isinstance(value, str) else None
+    if not isinstance(expected, str) or sent is None or not secrets.compare_digest(expected, sent):
+        raise ForbiddenError("the form has expired or did not come from this site; reload the page")
+
+
+async def current_principal(request: Request, session: SessionDep) -> Principal:
+    """The caller, or AuthError (401)."""
+    header = request.headers.get("authorization", "")
+    if header.lower().startswith("bearer "):
+        principal = users.principal_for_token(session=session, token=header[7:].strip())
+        session.commit()  # last_used_at
+        return principal
+    user_id = request.session.get("user_id")
+    if not isinstance(user_id, int):
+        raise AuthError("log in, or send an API token as 'Authorization: Bearer <token>'")
+    principal = users.principal_for_user(session=session, user_id=user_id)
+    if request.method not in SAFE_METHODS:
+        await _check_csrf(request)
+    return principal
+
+
+PrincipalDep = Annotated[Principal, Depends(current_principal)]
+
+
+def require(role: str) -> Callable[[Principal], Principal]:
+    """A dependency that lets through callers of ``role`` or above."""
+
+    def check(principal: PrincipalDep) -> Principal:
+        if not principal.can(role):
+            raise ForbiddenError(f"this needs the {role} role; {principal.name} is a {principal.role}")
+        return principal
+
+    return check
+
+
+ViewerDep = Annotated[Principal, Depends(require("viewer"))]
+MaintainerDep = Annotated[Principal, Depends(require("maintainer"))]
+AdminDep = Annotated[Principal, Depends(require("admin"))]
