@@ -161,6 +161,8 @@ class BaselineLog(Base):
     baseline_id: Mapped[int] = mapped_column(ForeignKey("baselines.id", ondelete="CASCADE"), primary_key=True)
     log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"), primary_key=True)
 
+    log: Mapped[FlightLog] = relationship()
+
 
 class Analysis(Base):
     __tablename__ = "analyses"

@@ -16,7 +16,7 @@ from starlette.middleware.sessions import SessionMiddleware
 from app.config import Settings
 from app.db.engine import make_engine, session_factory
 from app.storage import ensure_dirs
-from app.web import errors
+from app.web import api, errors, pages
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES_DIR = ROOT / "templates"
@@ -51,6 +51,8 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
                        https_only=settings.secure_cookies)
     app.mount("/static", StaticFiles(directory=str(STATIC_DIR)), name="static")
     errors.install(app)
+    app.include_router(api.router)
+    app.include_router(pages.router)
 
     @app.get("/healthz", include_in_schema=False)
     def healthz(request: Request) -> JSONResponse:

@@ -1,0 +1,120 @@
+"""What pages and the API show, read from stored results only: the fleet, an airframe's history,
+one flight. Nothing here reads a log or recomputes a score."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from datetime import datetime
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from app.db.models import Airframe, Analysis, Baseline, FlightLog, Job
+from app.errors import NotFoundError
+from app.services import airframes
+
+SEVERITY = {"fault": 3, "suspect": 2, "unknown": 1, "healthy": 0}
+TREND_FLIGHTS = 8
+
+
+@dataclass(frozen=True)
+class FlightEntry:
+    log: FlightLog
+    analysis: Analysis | None  # the latest one
+    status: str  # queued | running | done | failed: of the log's latest job
+
+    @property
+    def when(self) -> datetime:
+        return self.log.flight_start_utc or self.log.uploaded_at
+
+    @property
+    def verdict(self) -> str:
+        return self.analysis.verdict if self.analysis is not None else "unknown"
+
+    @property
+    def error(self) -> str | None:
+        jobs = self.log.jobs
+        return jobs[-1].last_error if jobs and self.status == "failed" else None
+
+    def similarity(self, axis: str) -> float | None:
+        if self.analysis is None:
+            return None
+        return next((a.similarity for a in self.analysis.axes if a.axis == axis), None)
+
+
+@dataclass(frozen=True)
+class AirframeSummary:
+    airframe: Airframe
+    flights: int
+    last: FlightEntry | None
+    trend: list[str]  # verdicts of the latest flights, oldest first
+    has_baseline: bool
+
+    @property
+    def verdict(self) -> str:
+        return self.last.verdict if self.last is not None else "unknown"
+
+
+@dataclass(frozen=True)
+class AirframeHistory:
+    airframe: Airframe
+    flights: list[FlightEntry]  # newest first
+    baselines: list[Baseline]  # newest first; the active one is marked
+    events: list[tuple[datetime, str, str]] = field(default_factory=list)  # (when, kind, text)
+
+
+def log_status(log: FlightLog) -> str:
+    """Of the latest job: a log queued again for re-scoring shows as queued until it is done."""
+    if not log.jobs:
+        return "done" if log.analyses else "queued"
+    return max(log.jobs, key=lambda j: j.id).status
+
+
+def entry(log: FlightLog) -> FlightEntry:
+    latest = max(log.analyses, key=lambda a: a.id) if log.analyses else None
+    return FlightEntry(log, latest, log_status(log))
+
+
+def flight(*, session: Session, log_id: int) -> FlightEntry:
+    log = session.get(FlightLog, log_id)
+    if log is None:
+        raise NotFoundError(f"no log {log_id}")
+    return entry(log)
+
+
+def _entries(session: Session, airframe_id: int | None) -> list[FlightEntry]:
+    logs = session.scalars(select(FlightLog).where(FlightLog.airframe_id == airframe_id)).all()
+    return sorted((entry(log) for log in logs), key=lambda e: (e.when, e.log.id), reverse=True)
+
+
+def fleet(*, session: Session) -> list[AirframeSummary]:
+    """One row per airframe, worst latest verdict first, then the most recently flown."""
+    with_baseline = set(session.scalars(select(Baseline.airframe_id).where(Baseline.active)))
+    rows = []
+    for airframe in session.scalars(select(Airframe)).all():
+        flights = _entries(session, airframe.id)
+        trend = [f.verdict for f in reversed(flights[:TREND_FLIGHTS])]
+        rows.append(AirframeSummary(airframe, len(flights), flights[0] if flights else None, trend,
+                                    airframe.id in with_baseline))
+    return sorted(rows, key=lambda r: (-SEVERITY[r.verdict], -(r.last.when.timestamp() if r.last else 0.0),
+                                       r.airframe.name))
+
+
+def unassigned(*, session: Session) -> list[FlightEntry]:
+    """Logs that name no board and got no airframe name at upload."""
+    return _entries(session, None)
+
+
+def history(*, session: Session, airframe_id: int) -> AirframeHistory:
+    """An airframe's flights with their latest verdicts, and its baselines as events."""
+    airframe = airframes.get(session=session, airframe_id=airframe_id)
+    baselines = sorted(airframe.baselines, key=lambda b: b.id, reverse=True)
+    flights = _entries(session, airframe_id)
+    events = [(b.created_at, "baseline", f"baseline {b.id} set by {b.created_by or 'unknown'}"
+               + (f": {b.note}" if b.note else "")) for b in baselines]
+    return AirframeHistory(airframe, flights, baselines, sorted(events, reverse=True))
+
+
+def counts(*, session: Session) -> dict[str, int]:
+    """Jobs per status, for the fleet page's header and /healthz-like checks."""
+    return dict(session.execute(select(Job.status, func.count()).group_by(Job.status)).tuples().all())

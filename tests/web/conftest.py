@@ -1,0 +1,98 @@
+"""A real uvicorn server on a free port, on a fresh database and data dir, and clients to talk to it."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pytest
+import uvicorn
+from sqlalchemy import Engine
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.config import Settings
+from app.db.engine import make_engine, session_factory, session_scope
+from app.db.migrate import upgrade
+from app.services import users
+from app.web.app import create_app
+from tests.pg import fresh_postgres_url
+
+SECRET = "test-secret-" + "x" * 40
+PASSWORD = "correct horse battery"
+
+
+@dataclass
+class Server:
+    url: str
+    settings: Settings
+    engine: Engine
+    factory: sessionmaker[Session]
+
+    def token(self, role: str, name: str | None = None) -> str:
+        """A fresh API token of ``role``."""
+        with session_scope(self.factory) as session:
+            _, plain = users.create_token(session=session, name=name or f"{role}-token", role=role,
+                                          created_by=None, actor="tests")
+        return plain
+
+    def user(self, name: str, role: str, password: str = PASSWORD) -> None:
+        with session_scope(self.factory) as session:
+            users.create_user(session=session, name=name, role=role, password=password, actor="tests")
+
+    def client(self, token: str | None = None) -> httpx.Client:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        return httpx.Client(base_url=self.url, headers=headers, timeout=30.0, follow_redirects=False)
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def _serve(settings: Settings, engine: Engine) -> Iterator[Server]:
+    upgrade(engine)
+    app = create_app(settings, engine)
+    port = _free_port()
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning",
+                                           lifespan="off"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 15
+    while not server.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise RuntimeError("the test server did not start")
+        time.sleep(0.02)
+    try:
+        yield Server(f"http://127.0.0.1:{port}", settings, engine, session_factory(engine))
+    finally:
+        server.should_exit = True
+        thread.join(timeout=15)
+        engine.dispose()
+
+
+def _settings(data_dir: Path, url: str, **extra: object) -> Settings:
+    return Settings(data_dir=data_dir, database_url=url, secret_key=SECRET, **extra)  # type: ignore[arg-type]
+
+
+@pytest.fixture
+def server(tmp_path: Path) -> Iterator[Server]:
+    """A server on SQLite in a fresh data dir."""
+    url = f"sqlite:///{tmp_path / 'propwatch.db'}"
+    yield from _serve(_settings(tmp_path / "data", url), make_engine(url))
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def any_server(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Server]:
+    """A server on each database the service supports, each fresh."""
+    if request.param == "sqlite":
+        url = f"sqlite:///{tmp_path / 'propwatch.db'}"
+        yield from _serve(_settings(tmp_path / "data", url), make_engine(url))
+        return
+    with fresh_postgres_url() as url:
+        yield from _serve(_settings(tmp_path / "data", url), make_engine(url))
