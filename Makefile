@@ -19,6 +19,10 @@ $(STAMP): pyproject.toml
 .PHONY: install
 install: $(STAMP) ## create the virtual environment and install propwatch with its test tools
 
+.PHONY: run
+run: $(STAMP) ## set up, migrate, seed the demo fleet into an empty database, serve on 127.0.0.1:PORT (default 8000)
+	PROPWATCH_DEMO=1 $(VENV)/bin/propwatch serve --demo --host 127.0.0.1 --port $${PORT:-8000}
+
 .PHONY: test
 test: $(STAMP) ## run the whole test suite (lint first)
 	$(MAKE) --no-print-directory lint
