@@ -63,6 +63,15 @@ def sdp_points(unit: F64, params: SdpParams = SdpParams()) -> tuple[F64, F64]:
     return np.tile(radius, 2 * params.arms), phi
 
 
+def _arm_directions(params: SdpParams) -> tuple[F64, F64]:
+    """cos and sin of each arm's angle theta_i, rounded so that sin(180 deg) is 0, not 1.2e-16: a dot
+    on the x axis then has y = 0 exactly and lands on the same row as its mirror image."""
+    arms = np.radians(360.0 * np.arange(params.arms, dtype=np.float64) / params.arms)
+    cos = np.asarray(np.round(np.cos(arms), 15), np.float64)
+    sin = np.asarray(np.round(np.sin(arms), 15), np.float64)
+    return cos, sin
+
+
 def dot_xy(unit: F64, params: SdpParams = SdpParams()) -> tuple[F64, F64]:
     """The dots of ``sdp_points`` in Cartesian form, in the same order, with two trig calls per sample
     instead of two per dot: cos(theta_i +/- o) and sin(theta_i +/- o) expand into products of the arm's
@@ -72,8 +81,7 @@ def dot_xy(unit: F64, params: SdpParams = SdpParams()) -> tuple[F64, F64]:
         return np.zeros(0), np.zeros(0)
     offset = np.radians(unit[params.lag :] * params.delta_deg)
     rc, rs = unit[:n] * np.cos(offset), unit[:n] * np.sin(offset)
-    arms = np.radians(360.0 * np.arange(params.arms) / params.arms)
-    ca, sa = np.cos(arms)[:, None], np.sin(arms)[:, None]
+    ca, sa = (v[:, None] for v in _arm_directions(params))
     x = np.concatenate([ca * rc - sa * rs, ca * rc + sa * rs]).ravel()
     y = np.concatenate([sa * rc + ca * rs, sa * rc - ca * rs]).ravel()
     return x, y
@@ -124,10 +132,10 @@ def window_greys(windows: F64, params: SdpParams = SdpParams(), low: float | Non
                  high: float | None = None) -> U8:
     """Grey matrices (windows, px, px) of a stack of equal-length windows (windows, samples).
 
-    Equal to ``rasterize(*dot_xy(normalize(w)))`` for each window, but it draws only the + side of
-    each arm: the - dots of arm i are the + dots of arm m - i mirrored about the x axis, so the
-    canvas is or-ed with its own upside-down copy. Dots are placed in float32, the precision of the
-    logged samples: only a dot on (or within 1e-5 px of) a pixel edge can land differently.
+    Equal to ``rasterize(*dot_xy(normalize(w)))`` for each window, with half the trigonometry: the
+    - dots of arm i are the + dots of arm m - i mirrored about the x axis, (x, -y), so each + dot
+    is drawn twice, at its own row and at its mirror's. Dots are placed in float32, the precision of
+    the logged samples: only a dot within 1e-5 px of a pixel edge can land differently.
     """
     unit = normalize(np.atleast_2d(windows), low, high)
     count, n = unit.shape[0], unit.shape[1] - params.lag
@@ -141,12 +149,12 @@ def window_greys(windows: F64, params: SdpParams = SdpParams(), low: float | Non
     rc, rs = radius * np.cos(offset), radius * np.sin(offset)
     first = (np.arange(count, dtype=np.int64) * side * side + pad * side + pad)[:, None]
     flat = canvas.reshape(-1)
-    for arm in np.radians(360.0 * np.arange(params.arms) / params.arms):
-        ca, sa = np.float32(np.cos(arm)), np.float32(np.sin(arm))
+    for ca64, sa64 in zip(*_arm_directions(params), strict=True):
+        ca, sa = np.float32(ca64), np.float32(sa64)
         x, y = ca * rc - sa * rs, sa * rc + ca * rs
-        flat[first + _pixel(-y, fine) * side + _pixel(x, fine)] = 1
-    inner = canvas[:, pad : pad + fine, pad : pad + fine]
-    inner |= inner[:, ::-1, :].copy()
+        column = first + _pixel(x, fine)
+        flat[column + _pixel(-y, fine) * side] = 1
+        flat[column + _pixel(y, fine) * side] = 1
     return _to_grey(canvas, params)
 
 

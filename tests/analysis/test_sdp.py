@@ -113,15 +113,13 @@ def test_a_stack_of_windows_draws_what_each_window_alone_draws(params: SdpParams
         np.testing.assert_array_equal(grey, window_grey(window, params, -10.0, 10.0))
 
 
-def test_mirroring_differs_only_by_the_dots_on_the_horizontal_axis() -> None:
-    # Each window's minimum has offset 0: its dots on arm 0 lie exactly on a row edge, where the
-    # mirrored copy lands one fine row up; nothing else may differ.
+def test_dots_on_the_horizontal_axis_are_drawn_where_rasterize_draws_them() -> None:
+    # Each window's minimum has offset 0 in the paper normalization: its arm-0 dots lie exactly on a
+    # row edge, y = 0, where a mirrored copy of the canvas would land one fine row off.
     params = SdpParams(image_px=16, dot_px=0)
     for window in np.random.default_rng(12).normal(size=(5, 300)):
         grey, drawn = window_grey(window, params), rasterize(*dot_xy(normalize(window), params), params)
-        rows = np.flatnonzero((grey != drawn).any(axis=1))
-        assert set(rows.tolist()) <= {7, 8}
-        assert int(np.abs(grey.astype(int) - drawn.astype(int)).max()) <= 2 * 255 // 16 + 1
+        np.testing.assert_array_equal(grey, drawn)
 
 
 def test_area_averaging_is_opencvs_inter_area() -> None:
