@@ -21,6 +21,7 @@ from app.errors import AnalysisError
 
 F64 = npt.NDArray[np.float64]
 U8 = npt.NDArray[np.uint8]
+MAX_GROUPS = 64
 MIN_STD = 0.02  # a floor: a handful of near-identical healthy groups must not make any change a fault
 # The median of n independent groups spreads sqrt(pi/2) times as much as their mean would.
 MEDIAN_SPREAD = math.sqrt(math.pi / 2.0)
@@ -75,8 +76,14 @@ def pattern(grey_sum: F64, count: int | F64) -> U8:
 
 def sliding_sums(grey: F64, size: int) -> F64:
     """Sums of every run of ``size`` consecutive grey matrices: (len - size + 1, px, px)."""
-    total = np.concatenate([np.zeros((1, *grey.shape[1:])), np.cumsum(grey, axis=0)])
-    out: F64 = total[size:] - total[:-size]
+    count = grey.shape[0] - size + 1
+    out = np.empty((max(count, 0), *grey.shape[1:]), np.float64)
+    if count <= 0:
+        return out
+    # each sum from the previous one: a cumulative sum along the first axis walks memory with a stride
+    out[0] = grey[:size].sum(axis=0)
+    for k in range(1, count):
+        np.add(out[k - 1], grey[k + size - 1] - grey[k - 1], out=out[k])
     return out
 
 
@@ -112,8 +119,11 @@ class AxisBaseline:
         return self.healthy_mean - self.k_suspect * self.flight_std(groups)
 
     def group_similarities(self, grey: F64) -> list[float]:
-        """Similarity to the reference of every run of ``group_size`` consecutive segments."""
+        """Similarity to the reference of the runs of ``group_size`` consecutive segments: every run,
+        or every k-th one when there are more than MAX_GROUPS (neighbouring runs share all but one
+        segment, so they add work, not information)."""
         sums = sliding_sums(grey, self.group_size)
+        sums = sums[:: max(1, math.ceil(len(sums) / MAX_GROUPS))]
         return [float(v) for v in similarities(pattern(sums, self.group_size), self.reference)]
 
 

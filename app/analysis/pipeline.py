@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+import math
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -33,6 +34,10 @@ class AnalysisConfig:
     between_flight_std: float = 0.03
     k_fault: float = 3.0
     k_suspect: float = 2.0
+    # Image size follows the dots one group draws, so every pixel gets about this many: 20 px for 16 s at
+    # 25 Hz, finer at higher rates (up to max_image_px), where 20 px saturates. None: sdp.image_px as is.
+    dots_per_pixel: float | None = 12.0
+    max_image_px: int = 48
 
     def as_dict(self) -> dict[str, Any]:
         return {"engine": ENGINE_VERSION, **asdict(self)}
@@ -73,6 +78,15 @@ def _group_size(cfg: AnalysisConfig, samples: int, rate_hz: float) -> int:
     return max(1, int(round(cfg.group_s * rate_hz / samples)))
 
 
+def _sized(cfg: AnalysisConfig, samples: int, group: int) -> AnalysisConfig:
+    """The config with the image size its data calls for (``dots_per_pixel``)."""
+    if cfg.dots_per_pixel is None:
+        return cfg
+    dots = 2 * cfg.sdp.arms * max(samples - cfg.sdp.lag, 0) * group
+    px = int(np.clip(round(math.sqrt(dots / cfg.dots_per_pixel)), 8, cfg.max_image_px))
+    return replace(cfg, sdp=replace(cfg.sdp, image_px=px))
+
+
 def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()) -> Baseline:
     """A baseline from healthy flights; AnalysisError when they hold too little hover."""
     parts: list[Segments] = []
@@ -94,6 +108,7 @@ def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()
                             f"{cfg.segment_s:g} s (hover windows need {cfg.hover.min_duration_s:g} s)")
     rate = parts[0].rate_hz
     group = _group_size(cfg, samples, rate)
+    cfg = _sized(cfg, samples, group)
     count = sum(len(p) for p in parts)
     if count < 2 * group:
         seconds = samples / rate

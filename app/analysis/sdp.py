@@ -17,6 +17,7 @@ import numpy.typing as npt
 
 F64 = npt.NDArray[np.float64]
 U8 = npt.NDArray[np.uint8]
+CANVAS_CHUNK_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -139,15 +140,27 @@ def window_greys(windows: F64, params: SdpParams = SdpParams(), low: float | Non
     """
     unit = normalize(np.atleast_2d(windows), low, high)
     count, n = unit.shape[0], unit.shape[1] - params.lag
-    canvas = _blank(count, params)
     if n <= 0:
-        return _to_grey(canvas, params)
-    fine, pad = params.image_px * params.oversample, params.dot_px
-    side = canvas.shape[1]
+        return _to_grey(_blank(count, params), params)
     offset = np.radians(unit[:, params.lag :] * params.delta_deg).astype(np.float32)
     radius = unit[:, :n].astype(np.float32)
     rc, rs = radius * np.cos(offset), radius * np.sin(offset)
-    first = (np.arange(count, dtype=np.int64) * side * side + pad * side + pad)[:, None]
+    side = params.image_px * params.oversample + 2 * params.dot_px
+    # a few windows at a time: their canvases stay in the cache through drawing, dilating and averaging
+    step = max(1, CANVAS_CHUNK_BYTES // (side * side))
+    out = np.empty((count, params.image_px, params.image_px), np.uint8)
+    for start in range(0, count, step):
+        stop = min(start + step, count)
+        out[start:stop] = _draw(rc[start:stop], rs[start:stop], params)
+    return out
+
+
+def _draw(rc: npt.NDArray[np.float32], rs: npt.NDArray[np.float32], params: SdpParams) -> U8:
+    """Grey matrices of windows given as r*cos(offset) and r*sin(offset) per sample."""
+    fine, pad = params.image_px * params.oversample, params.dot_px
+    canvas = _blank(rc.shape[0], params)
+    side = canvas.shape[1]
+    first = (np.arange(rc.shape[0], dtype=np.int64) * side * side + pad * side + pad)[:, None]
     flat = canvas.reshape(-1)
     for ca64, sa64 in zip(*_arm_directions(params), strict=True):
         ca, sa = np.float32(ca64), np.float32(sa64)
