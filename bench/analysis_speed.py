@@ -38,7 +38,8 @@ def main() -> None:
         build_s.append(built - started)
     segments = next(iter(result.axes.values())).segments
     hover_s = sum(w.duration_s for w in result.windows)
-    print(f"hover {hover_s:.0f} s, {result.stream}, {segments} segments x 3 axes; median of {args.runs} runs")
+    print(f"hover {hover_s:.0f} s, {result.stream}, {segments} segments x 3 axes, "
+          f"{baseline.config.sdp.image_px} px images; median of {args.runs} runs")
     print()
     print("| step | seconds |")
     print("|---|---:|")

@@ -85,7 +85,8 @@ def defaults_table(logs: dict[str, FlightLog], base: str, note: str) -> None:
     print(f"\n##### Baseline {short(base)}{note}\n")
     print(f"{len(first.healthy)} baseline segments of {baseline.segment_samples} samples "
           f"({baseline.segment_samples / baseline.rate_hz:.2f} s at {baseline.rate_hz:.0f} Hz), "
-          f"groups of {baseline.group_size}; held-out healthy mean / std per axis: "
+          f"groups of {baseline.group_size}, {baseline.config.sdp.image_px} px images; "
+          "held-out healthy mean / std per axis: "
           + ", ".join(f"{a} {baseline.axes[a].healthy_mean:.3f} / {baseline.axes[a].healthy_std:.3f}"
                       for a in AXES) + "\n")
     print("| flight | segments | similarity x/y/z | threshold x/y/z | suspect below x/y/z | d x/y/z "
@@ -105,13 +106,14 @@ def defaults_table(logs: dict[str, FlightLog], base: str, note: str) -> None:
 
 
 def _direction(logs: dict[str, FlightLog], base: str, other: str, cfg: AnalysisConfig
-               ) -> tuple[list[str], bool]:
-    """Cells of one baseline direction and whether it passes tests/analysis/test_propcut_verdicts.py:
-    the other healthy flight is not a fault, and every cut flight is flagged with z below suspect."""
+               ) -> tuple[list[str], bool, int | None]:
+    """Cells of one baseline direction, whether it passes tests/analysis/test_propcut_verdicts.py (the
+    other healthy flight is not a fault, and every cut flight is flagged with z below suspect), and the
+    image size the baseline was built with."""
     try:
         baseline, results = score_all(logs, base, cfg)
     except AnalysisError as exc:  # a setting the baseline cannot be built with is a row, not a crash
-        return [f"error: {exc}", "-", "-", "-"], False
+        return [f"error: {exc}", "-", "-", "-"], False, None
     healthy = results[other]
     cut_d = [deviation(results[c], baseline, "z") for c in CUT]
     lowest = min((d for d in cut_d if not math.isnan(d)), default=float("nan"))
@@ -120,7 +122,14 @@ def _direction(logs: dict[str, FlightLog], base: str, other: str, cfg: AnalysisC
     z_below = all(s is not None and s.similarity < s.suspect_below for s in z)
     passes = healthy.verdict in ("healthy", "suspect") and flagged == len(CUT) and z_below
     d_healthy = deviation(healthy, baseline, "z")
-    return [fmt(d_healthy, 1), fmt(lowest, 1), f"{flagged}/{len(CUT)}", healthy.verdict], passes
+    return ([fmt(d_healthy, 1), fmt(lowest, 1), f"{flagged}/{len(CUT)}", healthy.verdict], passes,
+            baseline.config.sdp.image_px)
+
+
+def _px_cell(cfg: AnalysisConfig, px1: int | None, px2: int | None) -> str:
+    """The image size both directions used; "auto" when it came from dots_per_pixel."""
+    sizes = "/".join(dict.fromkeys(str(p) for p in (px1, px2) if p is not None)) or "-"
+    return sizes if cfg.dots_per_pixel is None else f"{sizes} (auto)"
 
 
 def centring_table(logs: dict[str, FlightLog]) -> None:
@@ -149,18 +158,23 @@ def sensitivity_table(logs: dict[str, FlightLog]) -> None:
           "flights are suspect or fault, and the other healthy flight's verdict. *pass*: both directions "
           "meet tests/analysis/test_propcut_verdicts.py (healthy not fault; every cut suspect or fault "
           "with z below its suspect line). The shipped default is marked **default**.\n")
+    auto_px = build_baseline([logs[HEALTHY[0]]], default).config.sdp.image_px
+    print(f"Every row has a fixed image size. The shipped sizing (about {default.dots_per_pixel:g} dots per "
+          f"pixel) picks {auto_px} px for these flights' 2 s segments in 16 s groups: that row is the "
+          "shipped default.\n")
     print("| | mode | segment s | group s | px | b1: healthy d | b1: min cut d | b1: cuts flagged "
           "| b1: healthy verdict | b2: healthy d | b2: min cut d | b2: cuts flagged | b2: healthy verdict "
           "| pass |")
     print("|---" * 14 + "|")
     for mode, segment_s, group_s, px in itertools.product(GRID_MODES, GRID_SEGMENT_S, GRID_GROUP_S,
                                                           GRID_IMAGE_PX):
-        sized = {} if px == default.sdp.image_px else {"dots_per_pixel": None}  # 20 px is what auto picks
         cfg = replace(default, mode=mode, segment_s=segment_s, group_s=group_s,
-                      sdp=replace(default.sdp, image_px=px), **sized)
-        one, pass1 = _direction(logs, HEALTHY[0], HEALTHY[1], cfg)
-        two, pass2 = _direction(logs, HEALTHY[1], HEALTHY[0], cfg)
-        mark = "**default**" if cfg == default else ""
+                      sdp=replace(default.sdp, image_px=px), dots_per_pixel=None)
+        one, pass1, _ = _direction(logs, HEALTHY[0], HEALTHY[1], cfg)
+        two, pass2, _ = _direction(logs, HEALTHY[1], HEALTHY[0], cfg)
+        ships = (default.mode, default.segment_s, default.group_s, auto_px)
+        shipped = (mode, segment_s, group_s, px) == ships
+        mark = "**default**" if shipped else ""
         print(f"| {mark} | {mode} | {segment_s:g} | {group_s:g} | {px} | " + " | ".join(one + two)
               + f" | {'pass' if pass1 and pass2 else 'fail'} |")
 
@@ -173,13 +187,14 @@ def offgrid_table(logs: dict[str, FlightLog]) -> None:
     checks += [(f"between-flight std {b:g}", replace(default, between_flight_std=b))
                for b in (0.0, 0.02, 0.05)]
     print("\n#### Off the grid (shipped defaults otherwise; columns as above)\n")
-    print("| setting | b1: healthy d | b1: min cut d | b1: cuts flagged | b1: healthy verdict "
+    print("| setting | px | b1: healthy d | b1: min cut d | b1: cuts flagged | b1: healthy verdict "
           "| b2: healthy d | b2: min cut d | b2: cuts flagged | b2: healthy verdict | pass |")
-    print("|---" * 10 + "|")
+    print("|---" * 11 + "|")
     for label, cfg in checks:
-        one, pass1 = _direction(logs, HEALTHY[0], HEALTHY[1], cfg)
-        two, pass2 = _direction(logs, HEALTHY[1], HEALTHY[0], cfg)
-        print(f"| {label} | " + " | ".join(one + two) + f" | {'pass' if pass1 and pass2 else 'fail'} |")
+        one, pass1, px1 = _direction(logs, HEALTHY[0], HEALTHY[1], cfg)
+        two, pass2, px2 = _direction(logs, HEALTHY[1], HEALTHY[0], cfg)
+        print(f"| {label} | {_px_cell(cfg, px1, px2)} | " + " | ".join(one + two)
+              + f" | {'pass' if pass1 and pass2 else 'fail'} |")
 
 
 def roc_table(logs: dict[str, FlightLog]) -> None:
@@ -214,7 +229,8 @@ def main() -> None:
     logs = {name: read_log(args.realdata / "propcut" / name) for name in (*HEALTHY, *CUT)}
     cfg = AnalysisConfig()
     print(f"\nShipped defaults: mode {cfg.mode}, segment {cfg.segment_s:g} s, group {cfg.group_s:g} s, "
-          f"{cfg.sdp.image_px} px (dot {cfg.sdp.dot_px}, oversample {cfg.sdp.oversample}), between-flight "
+          f"image size for about {cfg.dots_per_pixel:g} dots per pixel (8 to {cfg.max_image_px} px; dot "
+          f"{cfg.sdp.dot_px}, oversample {cfg.sdp.oversample}), between-flight "
           f"std {cfg.between_flight_std:g}, fault d > {cfg.k_fault:g}, suspect d > {cfg.k_suspect:g}.")
     print("\n#### Shipped defaults, per flight (cf. the paper's Table 3)")
     defaults_table(logs, HEALTHY[0], "")

@@ -133,10 +133,13 @@ def _rolling_median(x: F64, width: int, step: int) -> F64:
     if x.size < width or width < 2:
         return np.full_like(x, np.nanmedian(x) if x.size else np.nan)
     windows = np.lib.stride_tricks.sliding_window_view(x, width)[:: max(step, 1)]
-    with warnings.catch_warnings():
-        # A window before the first or after the last sample holds only NaN; its trim stays NaN and fails.
-        warnings.simplefilter("ignore", RuntimeWarning)
-        middle = np.nanmedian(windows, axis=1)
+    gaps = np.isnan(windows).any(axis=1)
+    middle = np.median(windows, axis=1)  # nanmedian only where needed: it is many times slower
+    if gaps.any():
+        with warnings.catch_warnings():
+            # A window before the first or after the last sample holds only NaN; its trim stays NaN and fails.
+            warnings.simplefilter("ignore", RuntimeWarning)
+            middle[gaps] = np.nanmedian(windows[gaps], axis=1)
     nearest = np.rint((np.arange(x.size) - width // 2) / max(step, 1)).astype(np.intp)
     out: F64 = middle[np.clip(nearest, 0, middle.size - 1)]
     return out

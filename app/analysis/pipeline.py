@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
@@ -37,7 +38,7 @@ class AnalysisConfig:
     # Image size follows the dots one group draws, so every pixel gets about this many: 20 px for 16 s at
     # 25 Hz, finer at higher rates (up to max_image_px), where 20 px saturates. None: sdp.image_px as is.
     dots_per_pixel: float | None = 12.0
-    max_image_px: int = 48
+    max_image_px: int = 40
 
     def as_dict(self) -> dict[str, Any]:
         return {"engine": ENGINE_VERSION, **asdict(self)}
@@ -138,16 +139,20 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
         why = (f"{len(segs)} hover segment(s) of {seconds:.1f} s; a score needs {group} in a row "
                f"({cfg.group_s:g} s of steady hover)")
         return FlightResult(log.path, windows, "unknown", why, {}, {}, None)
-    scores: dict[str, AxisScore] = {}
-    binaries: dict[str, U8] = {}
     groups = len(segs) / group  # independent groups; the sliding ones overlap
-    for axis in AXES:
+
+    def score(axis: str) -> tuple[AxisScore, U8]:
         ref = baseline.axes[axis]
         grey = greys(segs.axes[axis], cfg.sdp, ref.value_range)
         sims = ref.group_similarities(grey)
-        scores[axis] = AxisScore(float(np.median(sims)), ref.threshold(groups),
-                                 ref.suspect_below(groups), tuple(sims), len(segs))
-        binaries[axis] = pattern(grey.sum(axis=0), len(grey))
+        return (AxisScore(float(np.median(sims)), ref.threshold(groups), ref.suspect_below(groups),
+                          tuple(sims), len(segs)), pattern(grey.sum(axis=0), len(grey)))
+
+    # The axes are independent and numpy/OpenCV release the GIL in their loops: one thread each.
+    with ThreadPoolExecutor(max_workers=len(AXES)) as pool:
+        scored = dict(zip(AXES, pool.map(score, AXES), strict=True))
+    scores = {axis: s for axis, (s, _) in scored.items()}
+    binaries = {axis: b for axis, (_, b) in scored.items()}
     verdict, reason = flight_verdict(scores)
     stream_text = f"{segs.source}[{segs.instance}] at {segs.rate_hz:.0f} Hz"
     if segs.source != baseline.source:

@@ -96,10 +96,10 @@ def _blank(count: int, params: SdpParams) -> U8:
 
 
 def _to_grey(canvas: U8, params: SdpParams) -> U8:
-    """Dilate the dots (1 = dot) and area-average each fine canvas to image_px x image_px, 0-255."""
+    """Dilate the dots (255 = dot) and area-average each fine canvas to image_px x image_px, 0-255."""
     count, side, _ = canvas.shape
     pad, px, fine = params.dot_px, params.image_px, params.image_px * params.oversample
-    sheet = canvas.reshape(count * side, side) * np.uint8(255)
+    sheet = canvas.reshape(count * side, side)
     if pad > 0:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * pad + 1, 2 * pad + 1))
         sheet = np.asarray(cv2.dilate(sheet, kernel), np.uint8)
@@ -124,7 +124,7 @@ def rasterize(x: F64, y: F64, params: SdpParams = SdpParams()) -> U8:
     canvas = _blank(1, params)
     fine, pad = params.image_px * params.oversample, params.dot_px
     if x.size:
-        canvas[0, _pixel(-y, fine) + pad, _pixel(x, fine) + pad] = 1
+        canvas[0, _pixel(-y, fine) + pad, _pixel(x, fine) + pad] = 255
     grey: U8 = _to_grey(canvas, params)[0]
     return grey
 
@@ -156,18 +156,29 @@ def window_greys(windows: F64, params: SdpParams = SdpParams(), low: float | Non
 
 
 def _draw(rc: npt.NDArray[np.float32], rs: npt.NDArray[np.float32], params: SdpParams) -> U8:
-    """Grey matrices of windows given as r*cos(offset) and r*sin(offset) per sample."""
+    """Grey matrices of windows given as r*cos(offset) and r*sin(offset) per sample.
+
+    Each + dot (x, y) is drawn with its mirror (x, -y), the - dot of another arm; with an even number
+    of arms, arm i + m/2 is arm i turned by 180 degrees, (-x, -y), so its dots come from the same x, y.
+    """
     fine, pad = params.image_px * params.oversample, params.dot_px
     canvas = _blank(rc.shape[0], params)
     side = canvas.shape[1]
-    first = (np.arange(rc.shape[0], dtype=np.int64) * side * side + pad * side + pad)[:, None]
+    # int32 indices: a chunk of canvases is far below 2**31 pixels, and half the bytes to move
+    first = np.arange(rc.shape[0], dtype=np.int32)[:, None] * np.int32(side * side)
+    first += np.int32(pad * side + pad)
     flat = canvas.reshape(-1)
-    for ca64, sa64 in zip(*_arm_directions(params), strict=True):
+    cos, sin = _arm_directions(params)
+    turned = params.arms % 2 == 0
+    drawn = params.arms // 2 if turned else params.arms
+    for ca64, sa64 in zip(cos[:drawn], sin[:drawn], strict=True):
         ca, sa = np.float32(ca64), np.float32(sa64)
         x, y = ca * rc - sa * rs, sa * rc + ca * rs
-        column = first + _pixel(x, fine)
-        flat[column + _pixel(-y, fine) * side] = 1
-        flat[column + _pixel(y, fine) * side] = 1
+        rows = (_pixel(-y, fine) * np.int32(side), _pixel(y, fine) * np.int32(side))
+        columns = [first + _pixel(x, fine)] + ([first + _pixel(-x, fine)] if turned else [])
+        for column in columns:
+            flat[column + rows[0]] = 255
+            flat[column + rows[1]] = 255
     return _to_grey(canvas, params)
 
 
