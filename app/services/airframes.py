@@ -10,7 +10,7 @@ from sqlalchemy.orm import Session
 
 from app.db.models import Airframe, Baseline, FlightLog
 from app.errors import ConflictError, InputError, NotFoundError
-from app.services import audit
+from app.services import audit, jobs
 
 MAX_NAME_CHARS = 64
 _NAME = re.compile(r"[\w .,:()#/+-]+")
@@ -77,9 +77,11 @@ def rename(*, session: Session, airframe_id: int, name: str, actor: str | None) 
     return airframe
 
 
-def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None) -> Airframe:
+def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None,
+          max_attempts: int = 3) -> Airframe:
     """Two airframes that are the same drone: every log and baseline of ``drop_id`` moves to
-    ``keep_id``, which keeps its own active baseline; ``drop_id`` is deleted."""
+    ``keep_id``, which keeps its own active baseline; ``drop_id`` is deleted, and the moved flights
+    are queued to be scored against the baseline they now fall under."""
     if keep_id == drop_id:
         raise InputError("an airframe cannot be merged into itself")
     keep, drop = get(session=session, airframe_id=keep_id), get(session=session, airframe_id=drop_id)
@@ -92,7 +94,11 @@ def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None) ->
         update(Baseline).where(Baseline.airframe_id == drop_id)
         .values(airframe_id=keep_id, **({"active": False} if keep_has_active else {}))
     )
+    moved_logs = list(session.scalars(select(FlightLog.id).where(FlightLog.airframe_id == drop_id)))
     session.execute(update(FlightLog).where(FlightLog.airframe_id == drop_id).values(airframe_id=keep_id))
+    if keep_has_active:
+        for log_id in moved_logs:
+            jobs.enqueue(session=session, log_id=log_id, max_attempts=max_attempts)
     board = drop.board_id
     audit.record(session=session, actor=actor, action="merge", target=f"airframe {keep_id}",
                  detail={"merged": drop_id, "merged_name": drop.name, "baselines": moved})

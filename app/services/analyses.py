@@ -3,6 +3,7 @@ write the PNGs, and store the result with the job's completion in one short tran
 
 from __future__ import annotations
 
+import errno
 import logging
 import re
 import secrets
@@ -17,6 +18,7 @@ from app.analysis.pipeline import FlightResult, analyze_flight
 from app.analysis.render import render_axis_png
 from app.analysis.stored import baseline_from_dict
 from app.config import Settings
+from app.db.engine import begin_write
 from app.db.models import Airframe, Analysis, AxisResult, Baseline, FlightLog, Job
 from app.errors import LogFormatError
 from app.logs import FlightLog as ParsedLog
@@ -88,17 +90,21 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
         if job is None:
             return False
         log_id, path = job.log_id, blob_path(settings, job.log.sha256)
+    if not path.exists():  # e.g. the data dir is not mounted on this worker's machine: worth a retry
+        raise FileNotFoundError(errno.ENOENT, "the log's file is missing", str(path))
     try:
         flight = read_log(path)
     except LogFormatError as err:
         raise PermanentJobError(str(err)) from None
-    with factory() as session, session.begin():
+    with factory() as session:
+        begin_write(session)  # reads the log and its airframe, then writes them
         row = session.get(FlightLog, log_id)
         if row is None:
             return False  # deleted meanwhile
         _identify(session, row, flight)
         stored, baseline = _active_baseline(session, row.airframe_id)
         airframe_id = row.airframe_id
+        session.commit()
     result = analyze_flight(flight, baseline) if baseline is not None else None
     images = _images(settings, log_id, result, baseline) if result and baseline and result.axes else {}
     with factory() as session:

@@ -11,6 +11,7 @@ from app.analysis.pipeline import build_baseline
 from app.analysis.stored import baseline_to_dict
 from app.analyze import baseline_dict
 from app.config import Settings
+from app.db.engine import begin_write
 from app.db.models import Baseline, BaselineLog, FlightLog, Job
 from app.errors import InputError, LogFormatError, NotFoundError
 from app.logs import read_log
@@ -47,6 +48,8 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
             raise InputError(f"log {row.id} cannot be a baseline: {err}") from None
     engine = build_baseline(parsed)
     stats = baseline_dict(engine)["axes"]
+    # a fresh, writing transaction: the reads above are stale once a worker commits during the build
+    begin_write(session)
     session.execute(update(Baseline).where(Baseline.airframe_id == airframe.id, Baseline.active)
                     .values(active=False))
     stored = Baseline(airframe_id=airframe.id, note=note.strip(), created_by=actor, active=True,

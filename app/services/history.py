@@ -9,7 +9,7 @@ from datetime import datetime
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from app.db.models import Airframe, Analysis, Baseline, FlightLog, Job
+from app.db.models import Airframe, Analysis, ApiToken, Baseline, FlightLog, Job, User
 from app.errors import NotFoundError
 from app.services import airframes
 
@@ -87,17 +87,26 @@ def _entries(session: Session, airframe_id: int | None) -> list[FlightEntry]:
     return sorted((entry(log) for log in logs), key=lambda e: (e.when, e.log.id), reverse=True)
 
 
+def _summary(session: Session, airframe: Airframe, has_baseline: bool) -> AirframeSummary:
+    flights = _entries(session, airframe.id)
+    trend = [f.verdict for f in reversed(flights[:TREND_FLIGHTS])]
+    return AirframeSummary(airframe, len(flights), flights[0] if flights else None, trend, has_baseline)
+
+
 def fleet(*, session: Session) -> list[AirframeSummary]:
     """One row per airframe, worst latest verdict first, then the most recently flown."""
     with_baseline = set(session.scalars(select(Baseline.airframe_id).where(Baseline.active)))
-    rows = []
-    for airframe in session.scalars(select(Airframe)).all():
-        flights = _entries(session, airframe.id)
-        trend = [f.verdict for f in reversed(flights[:TREND_FLIGHTS])]
-        rows.append(AirframeSummary(airframe, len(flights), flights[0] if flights else None, trend,
-                                    airframe.id in with_baseline))
+    rows = [_summary(session, airframe, airframe.id in with_baseline)
+            for airframe in session.scalars(select(Airframe)).all()]
     return sorted(rows, key=lambda r: (-SEVERITY[r.verdict], -(r.last.when.timestamp() if r.last else 0.0),
                                        r.airframe.name))
+
+
+def summary(*, session: Session, airframe_id: int) -> AirframeSummary:
+    """One airframe as ``fleet`` shows it; NotFoundError when there is none."""
+    airframe = airframes.get(session=session, airframe_id=airframe_id)
+    active = session.scalar(select(Baseline.id).where(Baseline.airframe_id == airframe_id, Baseline.active))
+    return _summary(session, airframe, active is not None)
 
 
 def unassigned(*, session: Session) -> list[FlightEntry]:
@@ -117,4 +126,32 @@ def history(*, session: Session, airframe_id: int) -> AirframeHistory:
 
 def counts(*, session: Session) -> dict[str, int]:
     """Jobs per status, for the fleet page's header and /healthz-like checks."""
-    return dict(session.execute(select(Job.status, func.count()).group_by(Job.status)).tuples().all())
+    rows = session.execute(select(Job.status, func.count()).group_by(Job.status))
+    return dict(rows.all())  # rows are tuples; Result.tuples() is deprecated in SQLAlchemy 2.1
+
+
+def flights(*, session: Session, log_ids: list[int]) -> list[FlightEntry]:
+    """The given logs in the order asked; ids of logs that do not exist are left out."""
+    rows = {log.id: log for log in session.scalars(select(FlightLog).where(FlightLog.id.in_(log_ids)))}
+    return [entry(rows[i]) for i in dict.fromkeys(log_ids) if i in rows]
+
+
+def baseline(*, session: Session, baseline_id: int | None) -> Baseline | None:
+    """A stored baseline (None when an analysis had none, or it was deleted since)."""
+    return session.get(Baseline, baseline_id) if baseline_id is not None else None
+
+
+def airframe_names(*, session: Session) -> list[tuple[int, str]]:
+    """Every airframe's id and name, by name: for choosing one in a form."""
+    rows = session.execute(select(Airframe.id, Airframe.name).order_by(Airframe.name))
+    return [(i, name) for i, name in rows]
+
+
+def all_users(*, session: Session) -> list[User]:
+    """Every user, by name."""
+    return list(session.scalars(select(User).order_by(User.name)))
+
+
+def all_tokens(*, session: Session) -> list[ApiToken]:
+    """Every API token, revoked ones too, newest first (only their prefix is known)."""
+    return list(session.scalars(select(ApiToken).order_by(ApiToken.id.desc())))

@@ -10,6 +10,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.config import Settings
+from app.db.engine import begin_write
 from app.db.models import FlightLog
 from app.logs.sniff import sniff
 from app.services import airframes, audit, jobs
@@ -34,6 +35,7 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
         name = airframes.clean_name(name)  # refuse before reading the body
     staged = stage_upload(chunks, settings)
     try:
+        begin_write(session)  # it reads (is it known?) and then writes: concurrent uploads must queue
         existing = session.scalar(select(FlightLog).where(FlightLog.sha256 == staged.sha256))
         if existing is not None:
             staged.path.unlink(missing_ok=True)

@@ -13,6 +13,7 @@ from typing import Any, cast
 from sqlalchemy import ColumnElement, CursorResult, and_, or_, select, update
 from sqlalchemy.orm import Session
 
+from app.db.engine import begin_write
 from app.db.models import Job, utcnow
 
 ANALYZE = "analyze"
@@ -87,16 +88,21 @@ def finish(*, session: Session, job_id: int, worker: str) -> bool:
     return _rows(result) > 0
 
 
-def fail(*, session: Session, job_id: int, worker: str, error: str, retry_base_s: float) -> str | None:
+def fail(*, session: Session, job_id: int, worker: str, error: str, retry_base_s: float,
+         final: bool = False) -> str | None:
     """Record a failed attempt: queue it again after a backoff, or fail it for good after the last
-    attempt. Returns the new status, or None when the job was no longer this worker's."""
-    job = session.get(Job, job_id, populate_existing=True)
+    attempt (or at once when ``final``: retrying cannot help). Returns the new status, or None when
+    the job was no longer this worker's."""
+    # it reads, then writes: SQLite's write lock is taken first, PostgreSQL's row lock keeps a worker
+    # that took the job over meanwhile from being overwritten
+    begin_write(session)
+    job = session.get(Job, job_id, populate_existing=True, with_for_update=True)
     if job is None or job.worker != worker or job.status != "running":
         session.rollback()
         return None
     job.last_error = error[:2000]
     job.lease_until = None
-    if job.attempts >= job.max_attempts:
+    if final or job.attempts >= job.max_attempts:
         job.status, job.finished_at = "failed", utcnow()
     else:
         job.status = "queued"

@@ -3,11 +3,18 @@ engine and the baseline it was scored with."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
+
+from sqlalchemy.orm import Session
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.pipeline import AnalysisConfig
+from app.config import Settings
 from app.db.models import Analysis, Baseline
+from app.errors import NotFoundError
+from app.services import history
+from app.services.history import FlightEntry
 
 AXES = ("x", "y", "z")
 
@@ -33,7 +40,8 @@ def baseline_document(baseline: Baseline | None) -> dict[str, Any] | None:
 
 def analysis_document(analysis: Analysis, file_name: str, baseline: Baseline | None) -> dict[str, Any]:
     """The flight's analysis as ``analyze --json`` gives one flight, plus ``engine`` and ``baseline``."""
-    status = analysis.status if analysis.status in ("ok", "no_hover") else "no_hover"
+    # "no_baseline" extends the analyze --json statuses: the service can hold a flight it cannot score yet
+    status = analysis.status if analysis.status in ("ok", "no_hover", "no_baseline") else "no_hover"
     return {
         "engine": engine_document(analysis),
         "baseline": baseline_document(baseline),
@@ -46,3 +54,25 @@ def analysis_document(analysis: Analysis, file_name: str, baseline: Baseline | N
         "verdict": analysis.verdict,
         "reason": analysis.reason,
     }
+
+
+def flight_document(*, session: Session, entry: FlightEntry) -> dict[str, Any] | None:
+    """``analysis_document`` of a flight's latest analysis, once its latest job is done; else None."""
+    analysis = entry.analysis
+    if analysis is None or entry.status != "done":
+        return None
+    baseline = history.baseline(session=session, baseline_id=analysis.baseline_id)
+    return analysis_document(analysis, entry.log.original_name, baseline)
+
+
+def snowflake_path(*, settings: Settings, entry: FlightEntry, axis: str) -> Path:
+    """The PNG of one axis of a flight's latest analysis; NotFoundError when it has none."""
+    found = next((a for a in entry.analysis.axes if a.axis == axis), None) if entry.analysis else None
+    if found is None or found.image_path is None:
+        raise NotFoundError(f"log {entry.log.id} has no {axis} snowflake yet")
+    root = settings.data_dir.resolve()
+    path = (root / found.image_path).resolve()
+    # the stored name is ours, but a file outside the data dir is never served
+    if not path.is_relative_to(root) or not path.is_file():
+        raise NotFoundError(f"the {axis} snowflake of log {entry.log.id} is missing from the data dir")
+    return path

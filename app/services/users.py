@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerificationError
-from sqlalchemy import select
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from app.db.models import ROLES, ApiToken, User, utcnow
@@ -109,10 +109,15 @@ def create_token(*, session: Session, name: str, role: str, created_by: int | No
 
 def principal_for_token(*, session: Session, token: str) -> Principal:
     """The principal of a bearer token; AuthError for an unknown or revoked one."""
-    row = session.scalar(select(ApiToken).where(ApiToken.token_hash == _digest(token)))
-    if row is None or row.revoked_at is not None:
+    # one statement finds and stamps the token: a read followed by a write fails at once on SQLite
+    # ("database is locked") when another request wrote in between, as scripts running in parallel do
+    row = session.execute(
+        update(ApiToken).where(ApiToken.token_hash == _digest(token), ApiToken.revoked_at.is_(None))
+        .values(last_used_at=utcnow()).returning(ApiToken.name, ApiToken.role)
+        .execution_options(synchronize_session=False)
+    ).first()
+    if row is None:
         raise AuthError("the API token is not valid")
-    row.last_used_at = utcnow()
     return Principal(f"token:{row.name}", row.role, None, via_token=True)
 
 

@@ -1,0 +1,150 @@
+"""The worker in-process, on SQLite and PostgreSQL: real logs through ingest, analysis and baselines;
+unreadable logs, retries, lease renewal and stopping mid-job."""
+
+from __future__ import annotations
+
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from datetime import timedelta
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.config import Settings
+from app.db.models import FlightLog, Job, utcnow
+from app.services import baselines
+from app.worker import run_worker
+from tests.conftest import PROPCUT_BINARIES, realdata_path
+from tests.services.conftest import (
+    CUT,
+    GOOD,
+    analyses_of,
+    block_blob,
+    feed_pipe,
+    ingest_bytes,
+    ingest_file,
+    latest_job,
+    make_settings,
+    wait_for,
+)
+
+
+def test_real_logs_are_analysed_and_a_cut_prop_is_flagged_once_there_is_a_baseline(
+        factory: sessionmaker[Session], settings: Settings) -> None:
+    good = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
+    cut = ingest_file(factory, settings, realdata_path(CUT), airframe="propcut rig")
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    for log_id in (good, cut):
+        assert latest_job(factory, log_id).status == "done"
+        (first,) = analyses_of(factory, log_id)
+        assert (first.status, first.verdict, first.axes) == ("no_baseline", "unknown", [])
+    with factory() as session:
+        airframe_id = session.get_one(FlightLog, cut).airframe_id
+        assert airframe_id is not None and session.get_one(FlightLog, good).airframe_id == airframe_id
+        baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
+                               note="healthy props", actor="tests")
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2  # both flights scored again
+    latest = analyses_of(factory, cut)[-1]
+    assert latest.status == "ok" and latest.verdict in {"suspect", "fault"}, latest.reason
+    assert [a.axis for a in latest.axes] == ["x", "y", "z"]
+    for axis in latest.axes:
+        assert axis.image_path is not None
+        assert (settings.data_dir / axis.image_path).read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
+    assert analyses_of(factory, good)[-1].verdict == "healthy"
+
+
+def test_three_workers_share_the_queue_and_do_each_job_once(factory: sessionmaker[Session],
+                                                            settings: Settings) -> None:
+    log_ids = [ingest_file(factory, settings, realdata_path(name), airframe="propcut rig")
+               for name in PROPCUT_BINARIES]
+    with ThreadPoolExecutor(3) as pool:
+        claimed = list(pool.map(lambda n: run_worker(settings, name=f"w{n}", idle_exit=True, factory=factory),
+                                range(3)))
+    assert sum(claimed) == len(log_ids)
+    for log_id in log_ids:
+        job = latest_job(factory, log_id)
+        assert (job.status, job.attempts) == ("done", 1)
+        assert len(analyses_of(factory, log_id)) == 1
+
+
+def test_an_unreadable_log_fails_at_once_with_its_reason(factory: sessionmaker[Session],
+                                                         settings: Settings) -> None:
+    head = realdata_path(GOOD).read_bytes()[:4096]  # FMT records only: passes the magic-byte check
+    log_id = ingest_bytes(factory, settings, head, "truncated.bin")
+    assert settings.job_max_attempts > 1
+    assert run_worker(settings, idle_exit=True, factory=factory) == 1
+    job = latest_job(factory, log_id)
+    assert (job.status, job.attempts) == ("failed", 1)
+    assert job.last_error == "no DataFlash data messages found (the log holds only FMT definitions)"
+    assert analyses_of(factory, log_id) == []
+
+
+def test_a_missing_file_is_retried_with_backoff_then_failed(factory: sessionmaker[Session],
+                                                            settings: Settings) -> None:
+    log_id = ingest_file(factory, settings, realdata_path(GOOD))
+    next(settings.blobs_dir.iterdir()).unlink()  # e.g. the data dir is not mounted on this machine
+    backing_off = make_settings(settings.data_dir, settings.db_url, job_retry_base_s=60.0)
+    assert run_worker(backing_off, idle_exit=True, factory=factory) == 1  # the retry is not due yet
+    job = latest_job(factory, log_id)
+    assert (job.status, job.attempts) == ("queued", 1)
+    assert job.last_error == "cannot use the data dir: the log's file is missing"
+    assert job.run_after > utcnow() + timedelta(seconds=55)
+    with factory() as session:  # due now: the remaining attempts run, then the job fails for good
+        session.get_one(Job, job.id).run_after = utcnow()
+        session.commit()
+    assert run_worker(settings, idle_exit=True, factory=factory) == settings.job_max_attempts - 1
+    job = latest_job(factory, log_id)
+    assert (job.status, job.attempts) == ("failed", settings.job_max_attempts)
+    assert job.last_error == "cannot use the data dir: the log's file is missing"
+
+
+def start_worker(settings: Settings, factory: sessionmaker[Session], grace_s: float,
+                 stop: threading.Event) -> threading.Thread:
+    thread = threading.Thread(target=run_worker, args=(settings,),
+                              kwargs={"name": "w", "stop": stop, "grace_s": grace_s, "factory": factory})
+    thread.start()
+    return thread
+
+
+def test_a_long_job_keeps_its_lease_and_is_released_when_stopped_past_the_grace_period(
+        factory: sessionmaker[Session], settings: Settings) -> None:
+    short = make_settings(settings.data_dir, settings.db_url, job_lease_s=0.6)
+    log_id = ingest_file(factory, short, realdata_path(GOOD))
+    saved = block_blob(short, factory, log_id)
+    stop = threading.Event()
+    worker = start_worker(short, factory, 0.3, stop)
+    try:
+        wait_for(lambda: latest_job(factory, log_id).status == "running")
+        time.sleep(1.5)  # over twice the lease: renewed meanwhile
+        job = latest_job(factory, log_id)
+        assert (job.status, job.worker, job.attempts) == ("running", "w", 1)
+        assert job.lease_until is not None and job.lease_until > utcnow()
+    finally:
+        stop.set()
+        worker.join(5)
+    assert not worker.is_alive()
+    job = latest_job(factory, log_id)
+    assert (job.status, job.worker, job.attempts) == ("queued", None, 0)
+    feed_pipe(saved, b"")  # the abandoned attempt reads an empty file and ends; nothing records it
+    assert run_worker(short, idle_exit=True, factory=factory) == 1
+    job = latest_job(factory, log_id)
+    assert (job.status, job.attempts) == ("done", 1)
+    assert len(analyses_of(factory, log_id)) == 1
+
+
+def test_a_job_running_when_the_stop_comes_may_finish_within_the_grace_period(
+        factory: sessionmaker[Session], settings: Settings) -> None:
+    log_id = ingest_file(factory, settings, realdata_path(GOOD))
+    saved = block_blob(settings, factory, log_id)
+    stop = threading.Event()
+    worker = start_worker(settings, factory, 20.0, stop)
+    wait_for(lambda: latest_job(factory, log_id).status == "running")
+    stop.set()
+    time.sleep(0.5)
+    assert worker.is_alive()  # still waiting on its job
+    feed_pipe(saved, saved.read_bytes()[:64 * 1024])  # the format check reads this much
+    worker.join(10)
+    assert not worker.is_alive()
+    job = latest_job(factory, log_id)
+    assert (job.status, job.attempts) == ("done", 1)
+    assert len(analyses_of(factory, log_id)) == 1

@@ -1,0 +1,220 @@
+"""`propwatch migrate`, `user create`, `token create` and `serve` as an operator runs them: exit codes
+0 ok, 1 unusable input (one line on stderr), 2 usage; passwords never defaulted, tokens shown once."""
+
+from __future__ import annotations
+
+import getpass
+import hashlib
+import io
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from sqlalchemy import inspect, select
+from sqlalchemy.orm import Session, sessionmaker
+
+from app import cli_service
+from app.cli import main
+from app.db.engine import make_engine, session_factory
+from app.db.models import ROLES, ApiToken, Base, Job, User
+from app.services import users
+from tests.services.conftest import wait_for
+
+PASSWORD = "a long enough password"
+
+
+@pytest.fixture
+def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """The data dir of every command in the test, with its default SQLite database."""
+    for name in list(os.environ):
+        if name.startswith("PROPWATCH_"):
+            monkeypatch.delenv(name)
+    monkeypatch.setenv("PROPWATCH_DATA_DIR", str(tmp_path / "data"))
+    return tmp_path / "data"
+
+
+@pytest.fixture
+def factory(data_dir: Path) -> Iterator[sessionmaker[Session]]:
+    engine = make_engine(f"sqlite:///{data_dir / 'propwatch.db'}")
+    yield session_factory(engine)
+    engine.dispose()
+
+
+@pytest.fixture
+def migrated(data_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["migrate"]) == 0
+    capsys.readouterr()
+
+
+def one_line(err: str) -> str:
+    assert err.count("\n") == 1 and err.startswith("propwatch: "), err
+    return err
+
+
+def test_migrate_creates_the_schema_of_an_empty_database(data_dir: Path, factory: sessionmaker[Session],
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["migrate"]) == 0
+    assert re.fullmatch(r"the database schema is at revision \w+\n", capsys.readouterr().out)
+    with factory() as session:
+        tables = set(inspect(session.connection()).get_table_names())
+    assert tables == set(Base.metadata.tables) | {"alembic_version"}
+    assert main(["migrate"]) == 0  # twice changes nothing
+
+
+def test_user_create_reads_the_password_from_stdin(migrated: None, factory: sessionmaker[Session],
+                                                   monkeypatch: pytest.MonkeyPatch,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setattr(sys, "stdin", io.StringIO(PASSWORD + "\n"))
+    assert main(["user", "create", "alice", "--role", "admin", "--password-stdin"]) == 0
+    assert capsys.readouterr() == ("created the admin alice\n", "")
+    with factory() as session:
+        assert users.authenticate(session=session, name="alice", password=PASSWORD).role == "admin"
+        hashed = session.scalars(select(User.password_hash)).one()
+    assert hashed and PASSWORD not in hashed
+
+
+def test_user_create_prompts_twice_and_refuses_a_mismatch(migrated: None, factory: sessionmaker[Session],
+                                                          monkeypatch: pytest.MonkeyPatch,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    typed = iter([PASSWORD, PASSWORD + "x", PASSWORD, PASSWORD])
+    monkeypatch.setattr(getpass, "getpass", lambda prompt: next(typed))
+    assert main(["user", "create", "bob", "--role", "viewer"]) == 1
+    assert "the two passwords differ" in one_line(capsys.readouterr().err)
+    with factory() as session:
+        assert session.scalar(select(User.id)) is None
+    assert main(["user", "create", "bob", "--role", "viewer"]) == 0
+    with factory() as session:
+        assert users.authenticate(session=session, name="bob", password=PASSWORD).role == "viewer"
+
+
+@pytest.mark.parametrize(("args", "password", "message"), [
+    (["carol", "--role", "admin"], "short", "at least 10 characters"),
+    (["bad name", "--role", "admin"], PASSWORD, "a name is 1-64"),
+])
+def test_user_create_refuses_unusable_input(migrated: None, monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str], args: list[str],
+                                            password: str, message: str) -> None:
+    monkeypatch.setattr(sys, "stdin", io.StringIO(password + "\n"))
+    assert main(["user", "create", *args, "--password-stdin"]) == 1
+    assert message in one_line(capsys.readouterr().err)
+
+
+def test_user_create_twice_is_a_conflict(migrated: None, monkeypatch: pytest.MonkeyPatch,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    for _ in range(2):
+        monkeypatch.setattr(sys, "stdin", io.StringIO(PASSWORD + "\n"))
+        code = main(["user", "create", "dave", "--role", "maintainer", "--password-stdin"])
+    assert code == 1
+    assert "already a user 'dave'" in one_line(capsys.readouterr().err)
+
+
+def test_commands_on_an_unmigrated_database_say_so_before_asking_anything(
+        data_dir: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setattr(getpass, "getpass", lambda prompt: pytest.fail("prompted"))
+    for args in (["user", "create", "erin", "--role", "admin"], ["token", "create", "ci", "--role", "admin"]):
+        assert main(args) == 1
+        err = one_line(capsys.readouterr().err)
+        assert "the database schema is empty: run `propwatch migrate` first" in err
+
+
+def test_token_create_prints_the_token_once_and_stores_only_its_hash(
+        migrated: None, factory: sessionmaker[Session], capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["token", "create", "fleet-ci", "--role", "maintainer"]) == 0
+    out, err = capsys.readouterr()
+    token = out.removesuffix("\n")
+    assert out == token + "\n" and token.startswith(users.TOKEN_PREFIX) and len(token) > 40
+    assert "shown this once" in err
+    with factory() as session:
+        row = session.scalars(select(ApiToken)).one()
+        assert row.token_hash == hashlib.sha256(token.encode()).hexdigest()
+        stored = [getattr(row, column.key) for column in ApiToken.__table__.columns]
+        assert token not in stored and (row.name, row.role) == ("fleet-ci", "maintainer")
+        principal = users.principal_for_token(session=session, token=token)
+    assert principal.role == "maintainer" and principal.via_token
+
+
+@pytest.mark.parametrize("args", [
+    ["user", "create", "alice"], ["user", "create", "alice", "--role", "root"], ["user"], ["token"],
+    ["token", "create", "--role", "admin"], ["worker", "--max-jobs", "0"], ["worker", "--grace", "soon"],
+    ["serve", "--workers", "-1"], ["serve", "--port", "http"], ["migrate", "now"],
+])
+def test_usage_errors_exit_2(data_dir: Path, capsys: pytest.CaptureFixture[str], args: list[str]) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(args)
+    assert exit_.value.code == 2
+    assert "usage: propwatch" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("env", "args", "message"), [
+    ({"PROPWATCH_JOB_LEASE_S": "0"}, ["worker"], "PROPWATCH_JOB_LEASE_S: Input should be greater than 0"),
+    ({}, ["serve"], "PROPWATCH_SECRET_KEY is not set"),
+    ({"PROPWATCH_SECRET_KEY": "short"}, ["migrate"], "at least 32 characters"),
+])
+def test_unusable_settings_exit_2_with_one_line(data_dir: Path, monkeypatch: pytest.MonkeyPatch,
+                                                capsys: pytest.CaptureFixture[str], env: dict[str, str],
+                                                args: list[str], message: str) -> None:
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    assert main(args) == 2
+    assert message in one_line(capsys.readouterr().err)
+
+
+def test_the_cli_offers_the_roles_of_the_models() -> None:
+    assert cli_service.ROLES == ROLES
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def test_serve_demo_seeds_the_fleet_serves_it_with_workers_and_stops_them_on_sigterm(
+        data_dir: Path, factory: sessionmaker[Session]) -> None:
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
+    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_WORKER_POLL_S": "0.2"}
+    serve = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--demo", "--port", str(port),
+                              "--workers", "2"], env=env, text=True, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE)
+    try:
+        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz"), timeout_s=60)
+        with factory() as session:
+            assert session.scalar(select(Job.id).where(Job.status == "queued")) is not None
+
+        def settled() -> bool:
+            with factory() as session:
+                return set(session.scalars(select(Job.status))) == {"done"}
+
+        wait_for(settled, timeout_s=30)  # the re-scores the demo's baselines queued
+        with factory() as session:
+            workers = set(session.scalars(select(Job.worker).where(Job.worker != "demo-seed")))
+    finally:
+        serve.send_signal(signal.SIGTERM)
+        out, err = serve.communicate(timeout=60)
+    assert serve.returncode == 0, err
+    lines = out.splitlines()
+    login = next(line for line in lines if line.startswith("demo login: demo / "))
+    assert f"propwatch: serving on http://127.0.0.1:{port}/" in lines
+    with factory() as session:
+        password = login.removeprefix("demo login: demo / ").split()[0]
+        assert users.authenticate(session=session, name="demo", password=password).role == "admin"
+    assert workers
+    for name in workers:  # the worker processes were stopped with the server
+        assert name is not None
+        with pytest.raises(ProcessLookupError):
+            os.kill(int(name.split(":")[1]), 0)
+
+
+def _healthy(url: str) -> bool:
+    try:
+        return httpx.get(url, timeout=2).status_code == 200
+    except httpx.HTTPError:
+        return False
