@@ -1,7 +1,267 @@
-"""The JSON API under /api/v1 (contract in DESIGN.md). Routes parse input, call one service, shape output."""
+"""The JSON API under /api/v1 (contract in DESIGN.md). Routes parse input, call one service, shape output.
+
+Routes are plain ``def``: FastAPI runs them in its thread pool, so file and database work never blocks
+the event loop. Errors are raised as ``PropwatchError``s and answered by ``app.web.errors``. A route
+that reads and then writes starts with ``begin_write``: on SQLite a read transaction cannot become a
+writing one once another connection (a worker) has committed.
+"""
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from collections.abc import Callable, Coroutine
+from functools import partial
+from typing import Annotated, Any
 
-router = APIRouter(prefix="/api/v1", tags=["api"])
+from fastapi import APIRouter, File, Form, Request, Response, UploadFile
+from fastapi.responses import FileResponse
+from fastapi.routing import APIRoute
+
+from app.config import Settings
+from app.db.engine import begin_write
+from app.db.models import Baseline
+from app.errors import UploadTooLargeError
+from app.services import airframes, baselines, history, ingest, reports, users
+from app.services.history import AirframeHistory, AirframeSummary, FlightEntry
+from app.storage import CHUNK_BYTES, blob_path
+from app.web.deps import AdminDep, MaintainerDep, SessionDep, SettingsDep, ViewerDep
+from app.web.schemas import (
+    AirframeHistoryOut,
+    AirframeOut,
+    Axis,
+    AxisPoint,
+    BaselineEvent,
+    BaselineIn,
+    BaselineOut,
+    FlightAnalysis,
+    FlightRow,
+    LogDetail,
+    LogRef,
+    MergeIn,
+    Problem,
+    RenameIn,
+    TokenCreated,
+    TokenIn,
+    TokenOut,
+    UserIn,
+    UserOut,
+)
+
+# multipart framing around the file (part headers, the airframe and csrf fields) on top of its bytes
+MULTIPART_SLACK_BYTES = 64 * 1024
+
+
+def _problem(description: str) -> dict[str, Any]:
+    return {"model": Problem, "description": description}
+
+
+router = APIRouter(prefix="/api/v1", tags=["api"], responses={
+    401: _problem("no valid credentials"), 403: _problem("the caller's role may not do this"),
+    422: _problem("a field is missing or has the wrong type")})
+NOT_FOUND: dict[int | str, dict[str, Any]] = {404: _problem("no such log or airframe")}
+
+
+class UploadLimitRoute(APIRoute):
+    """A route that refuses a body declared larger than the upload limit before reading any of it.
+
+    FastAPI reads a multipart body (into a temporary file) before dependencies or the route run, so
+    this has to happen first; ``ingest_upload`` counts the bytes again, for bodies sent chunked.
+    """
+
+    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+        handler = super().get_route_handler()
+
+        async def limited(request: Request) -> Response:
+            settings: Settings = request.app.state.settings
+            declared = request.headers.get("content-length", "")
+            if declared.isdigit() and int(declared) > settings.max_upload_bytes + MULTIPART_SLACK_BYTES:
+                raise UploadTooLargeError(
+                    f"the upload is larger than the limit of {settings.max_upload_bytes} bytes")
+            return await handler(request)
+
+        return limited
+
+
+# -- shaping -------------------------------------------------------------------------------------------
+
+def flight_url(request: Request, log_id: int) -> str:
+    """The absolute URL of a flight's HTML page."""
+    return f"{str(request.base_url).rstrip('/')}/flights/{log_id}"
+
+
+def _log_ref(request: Request, entry: FlightEntry) -> LogRef:
+    return LogRef(id=entry.log.id, status=entry.status,  # type: ignore[arg-type]
+                  airframe_id=entry.log.airframe_id, url=flight_url(request, entry.log.id))
+
+
+def _airframe(summary: AirframeSummary) -> AirframeOut:
+    a = summary.airframe
+    return AirframeOut(id=a.id, name=a.name, board_id=a.board_id, frame=a.frame, firmware=a.firmware,
+                       flights=summary.flights, verdict=summary.verdict,  # type: ignore[arg-type]
+                       last_flight_at=summary.last.when if summary.last else None,
+                       has_baseline=summary.has_baseline)
+
+
+def _baseline_event(baseline: Baseline) -> BaselineEvent:
+    return BaselineEvent(id=baseline.id, created_at=baseline.created_at, created_by=baseline.created_by,
+                         note=baseline.note, active=baseline.active,
+                         log_ids=sorted(s.log_id for s in baseline.sources))
+
+
+def _history(hist: AirframeHistory) -> AirframeHistoryOut:
+    summary = AirframeSummary(hist.airframe, len(hist.flights), hist.flights[0] if hist.flights else None,
+                              [], any(b.active for b in hist.baselines))
+    flights = [FlightRow(id=f.log.id, time=f.when, file=f.log.original_name,
+                         verdict=f.verdict, status=f.status,  # type: ignore[arg-type]
+                         axes={a.axis: AxisPoint(similarity=a.similarity,  # type: ignore[misc]
+                                                 threshold=a.threshold)
+                               for a in (f.analysis.axes if f.analysis else [])})
+               for f in hist.flights]
+    return AirframeHistoryOut(airframe=_airframe(summary), flights=flights,
+                              baselines=[_baseline_event(b) for b in hist.baselines])
+
+
+# -- logs ----------------------------------------------------------------------------------------------
+
+def upload_log(request: Request, response: Response, session: SessionDep, settings: SettingsDep,
+               principal: MaintainerDep,
+               file: Annotated[UploadFile, File(description="a DataFlash .bin/.log, .tlog or .ulg")],
+               airframe: Annotated[str | None, Form(description="the airframe's name, for logs that "
+                                                                "name no board")] = None) -> LogRef:
+    """Keep a log and queue its analysis: 202 for new bytes, 200 with the stored log for known ones."""
+    ingested = ingest.ingest_upload(session=session, settings=settings,
+                                    chunks=iter(partial(file.file.read, CHUNK_BYTES), b""),
+                                    filename=file.filename, airframe_name=airframe, uploader=principal.name)
+    if not ingested.created:
+        response.status_code = 200
+    return _log_ref(request, history.entry(ingested.log))
+
+
+router.add_api_route(
+    "/logs", upload_log, methods=["POST"], status_code=202, route_class_override=UploadLimitRoute,
+    summary="Upload a flight log",
+    responses={200: {"model": LogRef, "description": "the same bytes were uploaded before"},
+               400: _problem("not a flight log, empty, or a bad airframe name; nothing is stored"),
+               413: _problem("larger than the upload limit")})
+
+
+@router.get("/logs/{log_id}", responses=NOT_FOUND)
+def get_log(log_id: int, request: Request, session: SessionDep, _: ViewerDep) -> LogDetail:
+    """A log's state, and its latest analysis once that is done."""
+    entry = history.flight(session=session, log_id=log_id)
+    document = reports.flight_document(session=session, entry=entry)
+    return LogDetail(**_log_ref(request, entry).model_dump(), file=entry.log.original_name,
+                     error=entry.error,
+                     analysis=FlightAnalysis.model_validate(document) if document else None)
+
+
+@router.get("/logs/{log_id}/snowflakes/{axis}.png", response_class=FileResponse,
+            responses={200: {"content": {"image/png": {}}}, **NOT_FOUND})
+def get_snowflake(log_id: int, axis: Axis, session: SessionDep, settings: SettingsDep,
+                  _: ViewerDep) -> FileResponse:
+    """The snowflake of one axis from the log's latest analysis, beside the baseline's."""
+    entry = history.flight(session=session, log_id=log_id)
+    return FileResponse(reports.snowflake_path(settings=settings, entry=entry, axis=axis),
+                        media_type="image/png")
+
+
+@router.get("/logs/{log_id}/file", response_class=FileResponse,
+            responses={200: {"content": {"application/octet-stream": {}}}, **NOT_FOUND})
+def get_log_file(log_id: int, session: SessionDep, settings: SettingsDep, _: ViewerDep) -> FileResponse:
+    """The log as uploaded, under its sanitized file name."""
+    log = history.flight(session=session, log_id=log_id).log
+    return FileResponse(blob_path(settings, log.sha256), media_type="application/octet-stream",
+                        filename=log.original_name, headers={"X-Content-Type-Options": "nosniff"})
+
+
+# -- airframes -----------------------------------------------------------------------------------------
+
+@router.get("/airframes")
+def list_airframes(session: SessionDep, _: ViewerDep) -> list[AirframeOut]:
+    """Every airframe, worst latest verdict first."""
+    return [_airframe(s) for s in history.fleet(session=session)]
+
+
+@router.get("/airframes/{airframe_id}", responses=NOT_FOUND)
+def get_airframe(airframe_id: int, session: SessionDep, _: ViewerDep) -> AirframeOut:
+    return _airframe(history.summary(session=session, airframe_id=airframe_id))
+
+
+@router.get("/airframes/{airframe_id}/history", responses=NOT_FOUND)
+def get_history(airframe_id: int, session: SessionDep, _: ViewerDep) -> AirframeHistoryOut:
+    """Flights newest first with their latest scores, and every baseline set."""
+    return _history(history.history(session=session, airframe_id=airframe_id))
+
+
+@router.post("/airframes/{airframe_id}/baselines", status_code=201, responses={
+    **NOT_FOUND, 400: _problem("a flight of another airframe, an unreadable log, or a bad note"),
+    422: _problem("the flights hold too little hover for a baseline")})
+def set_baseline(airframe_id: int, body: BaselineIn, session: SessionDep, settings: SettingsDep,
+                 principal: MaintainerDep) -> BaselineOut:
+    """Make healthy flights the airframe's active baseline; every flight of it is scored again."""
+    stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
+                                    log_ids=body.log_ids, note=body.note, actor=principal.name)
+    return BaselineOut.model_validate({**_baseline_event(stored).model_dump(),
+                                       "airframe_id": stored.airframe_id, "axes": stored.stats})
+
+
+@router.patch("/airframes/{airframe_id}", responses={
+    **NOT_FOUND, 400: _problem("not a valid name"), 409: _problem("the name is taken")})
+def rename_airframe(airframe_id: int, body: RenameIn, session: SessionDep,
+                    principal: MaintainerDep) -> AirframeOut:
+    begin_write(session)
+    airframes.rename(session=session, airframe_id=airframe_id, name=body.name, actor=principal.name)
+    session.commit()
+    return _airframe(history.summary(session=session, airframe_id=airframe_id))
+
+
+@router.post("/airframes/{airframe_id}/merge", responses={
+    **NOT_FOUND, 400: _problem("merged into itself"), 409: _problem("different flight controller boards")})
+def merge_airframe(airframe_id: int, body: MergeIn, session: SessionDep, settings: SettingsDep,
+                   principal: MaintainerDep) -> AirframeOut:
+    """``from_id`` is the same drone: its flights and baselines move here and it is deleted."""
+    begin_write(session)
+    airframes.merge(session=session, keep_id=airframe_id, drop_id=body.from_id, actor=principal.name,
+                    max_attempts=settings.job_max_attempts)
+    session.commit()
+    return _airframe(history.summary(session=session, airframe_id=airframe_id))
+
+
+# -- users and tokens (admin) --------------------------------------------------------------------------
+
+@router.get("/tokens", tags=["admin"])
+def list_tokens(session: SessionDep, _: AdminDep) -> list[TokenOut]:
+    return [TokenOut.model_validate(t) for t in history.all_tokens(session=session)]
+
+
+@router.post("/tokens", status_code=201, tags=["admin"], responses={400: _problem("not a valid name")})
+def create_token(body: TokenIn, session: SessionDep, principal: AdminDep) -> TokenCreated:
+    """A new API token; the plain token is in this answer only."""
+    begin_write(session)
+    row, plain = users.create_token(session=session, name=body.name, role=body.role,
+                                    created_by=principal.user_id, actor=principal.name)
+    session.commit()
+    return TokenCreated(**TokenOut.model_validate(row).model_dump(), token=plain)
+
+
+@router.delete("/tokens/{token_id}", status_code=204, tags=["admin"],
+               responses={404: _problem("no such token")})
+def revoke_token(token_id: int, session: SessionDep, principal: AdminDep) -> Response:
+    begin_write(session)
+    users.revoke_token(session=session, token_id=token_id, actor=principal.name)
+    session.commit()
+    return Response(status_code=204)
+
+
+@router.get("/users", tags=["admin"])
+def list_users(session: SessionDep, _: AdminDep) -> list[UserOut]:
+    return [UserOut.model_validate(u) for u in history.all_users(session=session)]
+
+
+@router.post("/users", status_code=201, tags=["admin"], responses={
+    400: _problem("not a valid name or password"), 409: _problem("the name is taken")})
+def create_user(body: UserIn, session: SessionDep, principal: AdminDep) -> UserOut:
+    begin_write(session)
+    user = users.create_user(session=session, name=body.name, role=body.role, password=body.password,
+                             actor=principal.name)
+    session.commit()
+    return UserOut.model_validate(user)

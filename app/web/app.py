@@ -7,7 +7,8 @@ from functools import cache
 from pathlib import Path
 
 from fastapi import FastAPI, Request
-from fastapi.responses import JSONResponse
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from fastapi.templating import Jinja2Templates
 from sqlalchemy import Engine, text
@@ -17,6 +18,7 @@ from app.config import Settings
 from app.db.engine import make_engine, session_factory
 from app.storage import ensure_dirs
 from app.web import api, errors, pages
+from app.web.deps import ViewerDep
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES_DIR = ROOT / "templates"
@@ -38,7 +40,8 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     """The application; the schema must already be at head (``propwatch migrate`` or ``serve``)."""
     ensure_dirs(settings)
     engine = engine or make_engine(settings.db_url)
-    app = FastAPI(title="propwatch", version="0.1.0",
+    # /docs and /openapi.json are routes below, behind a login like everything but /healthz and /login
+    app = FastAPI(title="propwatch", version="0.1.0", docs_url=None, redoc_url=None, openapi_url=None,
                   description="Propeller damage from flight logs: uploads, analyses, baselines, history.")
     app.state.settings = settings
     app.state.engine = engine
@@ -53,6 +56,14 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     errors.install(app)
     app.include_router(api.router)
     app.include_router(pages.router)
+
+    @app.get("/openapi.json", include_in_schema=False)
+    def openapi(_: ViewerDep) -> JSONResponse:
+        return JSONResponse(app.openapi())
+
+    @app.get("/docs", include_in_schema=False)
+    def docs(_: ViewerDep) -> HTMLResponse:
+        return get_swagger_ui_html(openapi_url="/openapi.json", title="propwatch API")
 
     @app.get("/healthz", include_in_schema=False)
     def healthz(request: Request) -> JSONResponse:

@@ -4,6 +4,7 @@ page for browsers (and a redirect to the login page when they are not logged in)
 from __future__ import annotations
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse, Response
 
 from app.errors import (
@@ -41,16 +42,35 @@ def wants_html(request: Request) -> bool:
     return not request.url.path.startswith("/api/") and "text/html" in request.headers.get("accept", "")
 
 
+def _answer(request: Request, status: int, detail: str) -> Response:
+    if wants_html(request):
+        if status == 401:
+            return RedirectResponse(f"/login?next={request.url.path}", status_code=303)
+        templates = request.app.state.templates
+        page: Response = templates.TemplateResponse(
+            request, "error.html", {"status": status, "detail": detail}, status_code=status)
+        return page
+    headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
+    return JSONResponse({"detail": detail}, status_code=status, headers=headers)
+
+
+def validation_detail(err: RequestValidationError) -> str:
+    """FastAPI's list of field errors as one line, e.g. ``log_ids: Field required``."""
+    parts = []
+    for item in err.errors():
+        loc = [str(part) for part in item.get("loc", ())]
+        if len(loc) > 1 and loc[0] in ("body", "query", "path", "header", "cookie"):
+            loc = loc[1:]
+        parts.append(f"{'.'.join(loc)}: {item.get('msg', 'invalid')}" if loc else str(item.get("msg")))
+    return "; ".join(parts) or "the request is not valid"
+
+
 def install(app: FastAPI) -> None:
     @app.exception_handler(PropwatchError)
     async def _propwatch_error(request: Request, err: PropwatchError) -> Response:
-        status = status_of(err)
-        if wants_html(request):
-            if status == 401:
-                return RedirectResponse(f"/login?next={request.url.path}", status_code=303)
-            templates = request.app.state.templates
-            page: Response = templates.TemplateResponse(
-                request, "error.html", {"status": status, "detail": str(err)}, status_code=status)
-            return page
-        headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
-        return JSONResponse({"detail": str(err)}, status_code=status, headers=headers)
+        return _answer(request, status_of(err), str(err))
+
+    # the contract's errors are {"detail": str}; FastAPI's own would be a list of objects
+    @app.exception_handler(RequestValidationError)
+    async def _validation_error(request: Request, err: RequestValidationError) -> Response:
+        return _answer(request, 422, validation_detail(err))

@@ -5,9 +5,10 @@ from __future__ import annotations
 import socket
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
@@ -96,3 +97,49 @@ def any_server(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Serve
         return
     with fresh_postgres_url() as url:
         yield from _serve(_settings(tmp_path / "data", url), make_engine(url))
+
+
+SMALL_UPLOAD_BYTES = 100_000
+
+
+@pytest.fixture
+def small_server(tmp_path: Path) -> Iterator[Server]:
+    """A server on SQLite that takes uploads of at most SMALL_UPLOAD_BYTES."""
+    url = f"sqlite:///{tmp_path / 'propwatch.db'}"
+    yield from _serve(_settings(tmp_path / "data", url, max_upload_bytes=SMALL_UPLOAD_BYTES),
+                      make_engine(url))
+
+
+@pytest.fixture(scope="session")
+def sim_log(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
+    """A simulated DataFlash log (written once per distinct options): no real data needed."""
+    from app.sim.simulator import FlightOptions, simulate_flight
+
+    folder = tmp_path_factory.mktemp("sim_logs")
+    cache: dict[FlightOptions, Path] = {}
+
+    def make(**options: Any) -> Path:
+        key = FlightOptions(**options)
+        if key not in cache:
+            cache[key] = folder / f"sim{len(cache)}.bin"
+            simulate_flight(cache[key], key)
+        return cache[key]
+
+    return make
+
+
+@pytest.fixture
+def browsers(server: Server) -> Iterator[Callable[[], httpx.Client]]:
+    """New browser-like clients of ``server`` (they accept HTML, so errors come back as pages), each with
+    its own cookie jar; all closed when the test ends."""
+    opened: list[httpx.Client] = []
+
+    def new() -> httpx.Client:
+        client = server.client()
+        client.headers["Accept"] = "text/html,application/xhtml+xml"
+        opened.append(client)
+        return client
+
+    yield new
+    for client in opened:
+        client.close()

@@ -1,0 +1,128 @@
+"""The whole way by REST with a token, on SQLite and PostgreSQL: upload real flights, run the jobs, set a
+baseline, and read the verdicts, snowflakes and history back."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import cv2
+import httpx
+import numpy as np
+import pytest
+
+from app.db.engine import session_scope
+from app.services import audit, baselines
+from tests.conftest import realdata_path
+from tests.web.api_support import PNG_MAGIC, problem, run_jobs, upload
+from tests.web.conftest import Server
+
+pytestmark = pytest.mark.realdata
+BOARD = "001A002F3039511333333539"  # the flight controller of every propcut flight
+ENGINE_KEYS = {"version", "mode", "lag", "delta_deg", "arms", "image_px"}
+FLIGHT_KEYS = {"engine", "baseline", "file", "status", "error", "hover_windows", "axes", "verdict", "reason"}
+
+
+def _log(client: httpx.Client, log_id: int) -> dict[str, Any]:
+    answer = client.get(f"/api/v1/logs/{log_id}")
+    assert answer.status_code == 200, answer.text
+    body: dict[str, Any] = answer.json()
+    return body
+
+
+def _snowflake(client: httpx.Client, log_id: int, axis: str) -> np.ndarray:
+    answer = client.get(f"/api/v1/logs/{log_id}/snowflakes/{axis}.png")
+    assert answer.status_code == 200, answer.text
+    assert answer.headers["content-type"] == "image/png" and answer.content.startswith(PNG_MAGIC)
+    image = cv2.imdecode(np.frombuffer(answer.content, np.uint8), cv2.IMREAD_UNCHANGED)
+    assert image is not None
+    return image
+
+
+def test_upload_score_set_a_baseline_and_read_the_history(any_server: Server) -> None:
+    good, cut = realdata_path("propcut/good_prop_hover_1.BIN"), realdata_path("propcut/25_mm_cut_hover_1.BIN")
+    with any_server.client(any_server.token("maintainer", name="fleet-ci")) as client:
+        ids = [upload(client, path, name=path.name) for path in (good, cut)]
+        assert [a.status_code for a in ids] == [202, 202]
+        good_id, cut_id = (a.json()["id"] for a in ids)
+        assert run_jobs(any_server) == 2
+
+        # scored without a baseline: done, but no verdict yet
+        first = _log(client, cut_id)
+        airframe_id = first["airframe_id"]
+        assert first["status"] == "done" and airframe_id is not None
+        assert _log(client, good_id)["airframe_id"] == airframe_id  # one board, one airframe
+        assert first["analysis"]["verdict"] == "unknown" and first["analysis"]["baseline"] is None
+        assert "baseline" in first["analysis"]["reason"]
+        problem(client.get(f"/api/v1/logs/{cut_id}/snowflakes/z.png"), 404)
+
+        made = client.post(f"/api/v1/airframes/{airframe_id}/baselines",
+                           json={"log_ids": [good_id], "note": "new props, balanced"})
+        assert made.status_code == 201, made.text
+        baseline = made.json()
+        assert baseline["active"] and baseline["log_ids"] == [good_id]
+        assert baseline["created_by"] == "token:fleet-ci" and baseline["note"] == "new props, balanced"
+        assert set(baseline["axes"]) == {"x", "y", "z"}
+        assert all(0 < a["threshold"] < 1 for a in baseline["axes"].values())
+        assert _log(client, cut_id)["status"] == "queued"  # every flight of the airframe is scored again
+        assert _log(client, cut_id)["analysis"] is None
+        assert run_jobs(any_server) == 2
+
+        log = _log(client, cut_id)
+        assert log["status"] == "done" and log["error"] is None
+        assert log["url"] == f"{any_server.url}/flights/{cut_id}"
+        analysis = log["analysis"]
+        assert set(analysis) == FLIGHT_KEYS and set(analysis["engine"]) == ENGINE_KEYS
+        assert analysis["status"] == "ok" and analysis["file"] == cut.name and analysis["hover_windows"]
+        assert analysis["verdict"] in {"suspect", "fault"}, analysis["reason"]
+        assert set(analysis["axes"]) == {"x", "y", "z"}
+        for score in analysis["axes"].values():
+            assert set(score) == {"similarity", "threshold", "verdict"}
+            assert 0 <= score["similarity"] <= 1 and score["verdict"] in {"healthy", "suspect", "fault"}
+        assert analysis["baseline"]["id"] == baseline["id"]
+        assert analysis["baseline"]["files"] == [good.name]
+        assert analysis["baseline"]["axes"] == baseline["axes"]
+        shapes = {_snowflake(client, cut_id, axis).shape for axis in "xyz"}
+        assert len(shapes) == 1 and min(next(iter(shapes))[:2]) >= 100
+
+        history = client.get(f"/api/v1/airframes/{airframe_id}/history").json()
+        assert {f["id"] for f in history["flights"]} == {good_id, cut_id}
+        times = [f["time"] for f in history["flights"]]
+        assert times == sorted(times, reverse=True)  # newest first
+        flight = next(f for f in history["flights"] if f["id"] == cut_id)
+        assert flight["verdict"] == analysis["verdict"] and flight["status"] == "done"
+        assert flight["axes"] == {a: {"similarity": s["similarity"], "threshold": s["threshold"]}
+                                  for a, s in analysis["axes"].items()}
+        assert [(b["id"], b["active"], b["log_ids"], b["created_by"]) for b in history["baselines"]] == [
+            (baseline["id"], True, [good_id], "token:fleet-ci")]
+        assert history["airframe"]["board_id"] == BOARD and history["airframe"]["has_baseline"]
+
+        # another healthy flight of the same drone, flown later, is no fault
+        other = upload(client, realdata_path("propcut/good_prop_hover_2.BIN"), name="good_prop_hover_2.BIN")
+        assert other.status_code == 202
+        assert run_jobs(any_server) == 1
+        healthy = _log(client, other.json()["id"])
+        assert healthy["airframe_id"] == airframe_id
+        assert healthy["analysis"]["verdict"] in {"healthy", "suspect"}, healthy["analysis"]["reason"]
+
+        fleet = client.get("/api/v1/airframes").json()
+        assert [(a["id"], a["flights"], a["has_baseline"], a["board_id"]) for a in fleet] == [
+            (airframe_id, 3, True, BOARD)]
+        assert fleet[0]["last_flight_at"] is not None and fleet[0]["frame"] and fleet[0]["firmware"]
+
+
+def test_a_baseline_is_set_while_a_worker_commits(server: Server, monkeypatch: pytest.MonkeyPatch) -> None:
+    # SQLite: a request that read, then writes after another connection committed, would fail at once
+    build = baselines.build_baseline
+
+    def meanwhile(*args: Any, **kwargs: Any) -> Any:
+        with session_scope(server.factory) as other:
+            audit.record(session=other, actor="worker", action="analyze", target="log 1")
+        return build(*args, **kwargs)
+
+    monkeypatch.setattr(baselines, "build_baseline", meanwhile)
+    with server.client(server.token("maintainer")) as client:
+        good = upload(client, realdata_path("propcut/good_prop_hover_1.BIN")).json()["id"]
+        run_jobs(server)
+        airframe_id = _log(client, good)["airframe_id"]
+        answer = client.post(f"/api/v1/airframes/{airframe_id}/baselines", json={"log_ids": [good]})
+    assert answer.status_code == 201, answer.text
