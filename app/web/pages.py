@@ -1,7 +1,81 @@
-"""Server-rendered HTML pages (Jinja2). They read stored results only; nothing is recomputed on view."""
+"""Server-rendered HTML pages (Jinja2). They read stored results only; nothing is recomputed on view.
+
+This module holds logging in and out and the pages that only read; the forms of maintainers and
+admins are in ``pages_maintain`` and ``pages_admin``, included below.
+"""
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from typing import Annotated
+
+from fastapi import APIRouter, Form, Query, Request
+from fastapi.responses import Response
+
+from app.analysis.render import HEIGHT_PX, WIDTH_PX
+from app.errors import AuthError
+from app.services import history, users
+from app.web import pages_admin, pages_maintain
+from app.web.chart import similarity_chart
+from app.web.deps import CSRF_FIELD, PrincipalDep, SessionDep, ViewerDep, csrf_token
+from app.web.render import ACTIVE, REFRESH_S, check_form_csrf, flash, local_path, page, see_other
 
 router = APIRouter(include_in_schema=False)
+
+
+@router.get("/login")
+def login_form(request: Request, next_: Annotated[str, Query(alias="next")] = "/") -> Response:
+    return page(request, "login.html", None, next=local_path(next_), name="")
+
+
+@router.post("/login")
+def login(request: Request, session: SessionDep, name: Annotated[str, Form()],
+          password: Annotated[str, Form()], sent: Annotated[str, Form(alias=CSRF_FIELD)] = "",
+          next_: Annotated[str, Form(alias="next")] = "/") -> Response:
+    check_form_csrf(request, sent)
+    target = local_path(next_)
+    try:
+        principal = users.authenticate(session=session, name=name, password=password)
+    except AuthError as err:
+        session.rollback()
+        return page(request, "login.html", None, status_code=401, next=target, name=name, error=str(err))
+    session.commit()  # a password hash upgraded on the way
+    request.session.clear()  # a new session on login: nothing set before it carries over
+    request.session["user_id"] = principal.user_id
+    csrf_token(request)
+    return see_other(target)
+
+
+@router.post("/logout")
+def logout(request: Request, principal: PrincipalDep) -> Response:
+    request.session.clear()
+    flash(request, f"{principal.name} logged out")
+    return see_other("/login")
+
+
+@router.get("/")
+def fleet(request: Request, session: SessionDep, principal: ViewerDep) -> Response:
+    return page(request, "fleet.html", principal, rows=history.fleet(session=session),
+                unassigned=history.unassigned(session=session), counts=history.counts(session=session))
+
+
+@router.get("/airframes/{airframe_id}")
+def airframe(request: Request, session: SessionDep, principal: ViewerDep, airframe_id: int) -> Response:
+    record = history.history(session=session, airframe_id=airframe_id)
+    others = [(i, n) for i, n in history.airframe_names(session=session) if i != airframe_id]
+    return page(request, "airframe.html", principal, history=record, chart=similarity_chart(record),
+                has_active=any(b.active for b in record.baselines),
+                candidates=[f for f in record.flights if f.status == "done"], others=others)
+
+
+@router.get("/flights/{log_id}")
+def flight(request: Request, session: SessionDep, principal: ViewerDep, log_id: int) -> Response:
+    entry = history.flight(session=session, log_id=log_id)
+    baseline_id = entry.analysis.baseline_id if entry.analysis is not None else None
+    refresh_s = REFRESH_S if entry.status in ACTIVE else None
+    return page(request, "flight.html", principal, entry=entry, refresh_s=refresh_s,
+                baseline=history.baseline(session=session, baseline_id=baseline_id),
+                png_width=WIDTH_PX, png_height=HEIGHT_PX)
+
+
+router.include_router(pages_maintain.router)
+router.include_router(pages_admin.router)

@@ -1,0 +1,64 @@
+"""Admins' pages: users with their roles, and API tokens (a new token is shown once, then only its
+prefix)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Form, Request
+from fastapi.responses import Response
+
+from app.db.models import ROLES
+from app.services import history, users
+from app.web.deps import AdminDep, SessionDep
+from app.web.render import FORM_ERRORS, attempt, flash, page, see_other
+
+router = APIRouter(prefix="/admin")
+
+
+@router.get("/users")
+def users_page(request: Request, session: SessionDep, principal: AdminDep) -> Response:
+    return page(request, "admin_users.html", principal, users=history.all_users(session=session), roles=ROLES)
+
+
+@router.post("/users")
+def create_user(request: Request, session: SessionDep, principal: AdminDep, name: Annotated[str, Form()],
+                role: Annotated[str, Form()], password: Annotated[str, Form()]) -> Response:
+    def action() -> str:
+        user = users.create_user(session=session, name=name, role=role, password=password,
+                                 actor=principal.name)
+        return f"user {user.name} created as {user.role}"
+
+    return attempt(request, session, "/admin/users", action)
+
+
+@router.get("/tokens")
+def tokens_page(request: Request, session: SessionDep, principal: AdminDep) -> Response:
+    names = {u.id: u.name for u in history.all_users(session=session)}
+    return page(request, "admin_tokens.html", principal, tokens=history.all_tokens(session=session),
+                creators=names, roles=ROLES)
+
+
+@router.post("/tokens")
+def create_token(request: Request, session: SessionDep, principal: AdminDep, name: Annotated[str, Form()],
+                 role: Annotated[str, Form()]) -> Response:
+    """Answered with a page, not a redirect: the plain token exists only in this one response."""
+    try:
+        token, plain = users.create_token(session=session, name=name, role=role,
+                                          created_by=principal.user_id, actor=principal.name)
+        session.commit()
+    except FORM_ERRORS as err:
+        session.rollback()
+        flash(request, str(err), "error")
+        return see_other("/admin/tokens")
+    return page(request, "admin_token_created.html", principal, token=token, plain=plain,
+                headers={"Cache-Control": "no-store"})
+
+
+@router.post("/tokens/{token_id}/revoke")
+def revoke_token(request: Request, session: SessionDep, principal: AdminDep, token_id: int) -> Response:
+    def action() -> str:
+        row = users.revoke_token(session=session, token_id=token_id, actor=principal.name)
+        return f"token {row.name} ({row.prefix}…) revoked"
+
+    return attempt(request, session, "/admin/tokens", action)

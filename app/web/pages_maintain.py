@@ -1,0 +1,114 @@
+"""Maintainers' pages: uploading logs without JavaScript, setting a baseline, renaming and merging
+airframes. Each form POST redirects back to a page that shows what happened."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from typing import Annotated, BinaryIO
+
+from fastapi import APIRouter, File, Form, Request, UploadFile
+from fastapi.responses import Response
+
+from app.errors import InputError, LogFormatError, UploadTooLargeError
+from app.services import airframes, baselines, history, ingest
+from app.storage import CHUNK_BYTES, safe_filename
+from app.web.deps import MaintainerDep, SessionDep, SettingsDep, ViewerDep
+from app.web.render import ACTIVE, REFRESH_S, attempt, flash, page, see_other
+
+router = APIRouter()
+UPLOAD_ERRORS = (LogFormatError, InputError, UploadTooLargeError)
+MAX_LISTED = 100
+_ID = re.compile(r"[0-9]{1,12}")
+
+
+def _chunks(file: BinaryIO) -> Iterator[bytes]:
+    while chunk := file.read(CHUNK_BYTES):
+        yield chunk
+
+
+@router.get("/upload")
+def upload_form(request: Request, settings: SettingsDep, principal: MaintainerDep) -> Response:
+    return page(request, "upload.html", principal, max_bytes=settings.max_upload_bytes)
+
+
+@router.post("/upload")
+def upload(request: Request, session: SessionDep, settings: SettingsDep, principal: MaintainerDep,
+           files: Annotated[list[UploadFile] | None, File()] = None,
+           airframe: Annotated[str, Form()] = "") -> Response:
+    """The form without JavaScript: every file ingested, each refusal flashed with its file's name."""
+    chosen = [f for f in files or [] if f.filename]
+    if not chosen:
+        flash(request, "choose one or more log files", "error")
+        return see_other("/upload")
+    if airframe.strip():
+        try:
+            airframes.clean_name(airframe)  # once, not once per file
+        except InputError as err:
+            flash(request, str(err), "error")
+            return see_other("/upload")
+    kept: list[int] = []
+    for part in chosen:
+        name = safe_filename(part.filename)
+        try:
+            done = ingest.ingest_upload(session=session, settings=settings, chunks=_chunks(part.file),
+                                        filename=part.filename, airframe_name=airframe or None,
+                                        uploader=principal.name)
+        except UPLOAD_ERRORS as err:
+            flash(request, f"{name}: {err}", "error")
+            continue
+        kept.append(done.log.id)
+        if not done.created:
+            flash(request, f"{name}: the same file was uploaded before, as log {done.log.id}")
+    if not kept:
+        return see_other("/upload")
+    if len(kept) == 1:
+        return see_other(f"/flights/{kept[0]}")
+    return see_other("/uploads?ids=" + ",".join(map(str, kept)))
+
+
+@router.get("/uploads")
+def uploads(request: Request, session: SessionDep, principal: ViewerDep, ids: str = "") -> Response:
+    """The flights of one upload of several files, with their status until each is analysed."""
+    log_ids = [int(i) for i in ids.split(",") if _ID.fullmatch(i)][:MAX_LISTED]
+    entries = history.flights(session=session, log_ids=log_ids)
+    refresh_s = REFRESH_S if any(e.status in ACTIVE for e in entries) else None
+    return page(request, "uploads.html", principal, entries=entries, refresh_s=refresh_s)
+
+
+@router.post("/airframes/{airframe_id}/baseline")
+def set_baseline(request: Request, session: SessionDep, settings: SettingsDep, principal: MaintainerDep,
+                 airframe_id: int, log_ids: Annotated[list[int] | None, Form()] = None,
+                 note: Annotated[str, Form()] = "") -> Response:
+    chosen = log_ids or []
+
+    def action() -> str:
+        stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
+                                        log_ids=chosen, note=note, actor=principal.name)
+        return (f"baseline {stored.id} set from {len(stored.sources)} flight(s); every flight of this "
+                "airframe is queued to be scored against it")
+
+    return attempt(request, session, f"/airframes/{airframe_id}", action)
+
+
+@router.post("/airframes/{airframe_id}/rename")
+def rename(request: Request, session: SessionDep, principal: MaintainerDep, airframe_id: int,
+           name: Annotated[str, Form()]) -> Response:
+    def action() -> str:
+        renamed = airframes.rename(session=session, airframe_id=airframe_id, name=name, actor=principal.name)
+        return f"renamed to {renamed.name}"
+
+    return attempt(request, session, f"/airframes/{airframe_id}", action)
+
+
+@router.post("/airframes/{airframe_id}/merge")
+def merge(request: Request, session: SessionDep, settings: SettingsDep, principal: MaintainerDep,
+          airframe_id: int, other: Annotated[int, Form()]) -> Response:
+    """``other`` is merged into this airframe, which keeps its name and active baseline."""
+    def action() -> str:
+        dropped = airframes.get(session=session, airframe_id=other).name
+        airframes.merge(session=session, keep_id=airframe_id, drop_id=other, actor=principal.name,
+                        max_attempts=settings.job_max_attempts)
+        return f"{dropped} merged into this airframe"
+
+    return attempt(request, session, f"/airframes/{airframe_id}", action)

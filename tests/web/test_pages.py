@@ -1,0 +1,260 @@
+"""The fleet, airframe, flight and upload pages over real HTTP, on data made through the real ingest path
+and the real worker: structure, not whole HTML strings."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+from bs4 import BeautifulSoup
+
+from app.db.models import Airframe, FlightLog
+from tests.conftest import realdata_path
+from tests.web.conftest import Server
+from tests.web.pages_support import (
+    PNG_MAGIC,
+    Browsers,
+    csrf_of,
+    logged_in,
+    one,
+    page_csrf,
+    run_jobs,
+    soup,
+    text,
+    upload_form,
+)
+
+GOOD, CUT = "propcut/good_prop_hover_1.BIN", "propcut/25_mm_cut_hover_1.BIN"
+NOTE = '<script>alert("note")</script> new props & balanced'
+HOSTILE = '<img src=x onerror="alert(1)">"\'<b>'
+NOT_A_LOG = b"flight notes: props changed on Tuesday\n"
+
+
+def verdicts(page: BeautifulSoup, selector: str) -> list[str]:
+    return [str(b["data-verdict"]) for b in page.select(f"{selector} .badge")]
+
+
+@pytest.mark.realdata
+def test_a_baseline_set_on_the_page_turns_a_cut_prop_into_a_fault(server: Server, browsers: Browsers) -> None:
+    good, cut = realdata_path(GOOD), realdata_path(CUT)
+    crew = logged_in(server, browsers, "maintainer", "mo")
+    sent = upload_form(crew, (good.name, good), (cut.name, cut))
+    assert sent.status_code == 303 and sent.headers["location"] == "/uploads?ids=1,2"
+    uploaded = soup(crew.get("/uploads?ids=1,2"))
+    assert [r["data-log-id"] for r in uploaded.select("table.flights tbody tr")] == ["1", "2"]
+    assert {s["data-status"] for s in uploaded.select(".status")} == {"queued"}
+    assert one(uploaded, "meta[http-equiv=refresh]")
+    assert run_jobs(server) == 2
+
+    fleet = soup(crew.get("/"))
+    row = one(fleet, "#fleet tbody tr")  # one board id in both logs: one airframe
+    airframe = f"/airframes/{row['data-airframe-id']}"
+    assert one(row, "th a")["href"] == airframe
+    assert verdicts(row, ".verdict") == ["unknown"] and text(row, ".count") == "2"
+    assert text(row, ".baseline") == "no"
+    assert [m["data-verdict"] for m in row.select(".trend .mini")] == ["unknown", "unknown"]
+
+    before = soup(crew.get(airframe))
+    assert one(before, "#no-baseline")
+    assert "No scored flights" in text(before, "#chart")
+    form = one(before, "#baseline-form")
+    choices = {text(c.parent, ".file"): c["value"] for c in form.select("input[name=log_ids]")}
+    assert set(choices) == {good.name, cut.name}
+    answer = crew.post(str(form["action"]), data={"log_ids": [choices[good.name]], "note": NOTE,
+                                                  "csrf_token": csrf_of(form)})
+    assert answer.status_code == 303 and answer.headers["location"] == airframe
+    flashed = soup(crew.get(airframe))
+    assert "baseline 1 set from 1 flight(s)" in text(flashed, ".flash-ok")
+    assert {s["data-status"] for s in flashed.select("table.history .status")} == {"queued"}
+    assert run_jobs(server) == 2
+
+    after = soup(crew.get(airframe))
+    assert not after.select("#no-baseline") and not after.select("script")
+    baseline = one(after, "table.baselines tr.active")
+    assert text(baseline, ".active-mark") == "active" and text(baseline, ".note") == NOTE
+    assert [a.get_text() for a in baseline.select(".sources a")] == [good.name]
+    assert "mo" in baseline.get_text()
+    rows = {text(r, ".file"): r for r in after.select("table.history tbody tr")}
+    assert verdicts(rows[cut.name], "td") == ["fault"] and verdicts(rows[good.name], "td") == ["healthy"]
+    for r in rows.values():
+        cells = r.select("td.axis")
+        assert [c["data-axis"] for c in cells] == ["x", "y", "z"]
+        assert all(c.select_one(".sim") and c.select_one(".vs") for c in cells)
+    svg = one(after, "#chart svg")
+    assert [g["data-axis"] for g in svg.select("g.series")] == ["x", "y", "z"]
+    assert all(len(g.select("a g.point")) == 2 and g.select_one("polyline.threshold")
+               for g in svg.select("g.series"))
+    assert text(svg, ".baseline-marker text") == "baseline 1 (active)"
+
+    cut_id = str(rows[cut.name]["data-log-id"])
+    flight = soup(crew.get(f"/flights/{cut_id}"))
+    assert not flight.select("meta[http-equiv=refresh]")
+    assert verdicts(flight, "#verdict h2") == ["fault"] and text(flight, "#verdict .reason")
+    figures = flight.select(".snowflakes figure")
+    assert [f["data-axis"] for f in figures] == ["x", "y", "z"]
+    for figure in figures:
+        src = str(one(figure, "img")["src"])
+        assert src.startswith(f"/api/v1/logs/{cut_id}/snowflakes/{figure['data-axis']}.png")
+        png = crew.get(src)
+        assert png.status_code == 200 and png.content.startswith(PNG_MAGIC)
+        assert "threshold" in text(figure, "figcaption") and figure.select(".badge")
+    assert flight.select("table.windows tbody tr")
+    meta = {dt.get_text(strip=True): dd for dt, dd in zip(flight.select("#metadata dt"),
+                                                          flight.select("#metadata dd"), strict=True)}
+    assert meta["File"].get_text() == cut.name and meta["Uploaded by"].get_text() == "mo"
+    assert meta["SHA-256"].get_text() == hashlib.sha256(cut.read_bytes()).hexdigest()
+    assert meta["Format"].get_text() == "dataflash-bin" and meta["Engine"].get_text(strip=True) != "—"
+    assert meta["Flight start"].select_one("time") and "min" in meta["Duration"].get_text()
+    assert str(one(flight, "#metadata a.download")["href"]) == f"/api/v1/logs/{cut_id}/file"
+    assert crew.get(f"/api/v1/logs/{cut_id}/file").content == cut.read_bytes()
+
+    fleet = soup(crew.get("/"))
+    row = one(fleet, "#fleet tbody tr")
+    assert verdicts(row, ".verdict") == ["fault"] and text(row, ".baseline") == "yes"
+    assert sorted(str(m["data-verdict"]) for m in row.select(".trend .mini")) == ["fault", "healthy"]
+
+
+def test_the_upload_form_works_without_javascript(server: Server, browsers: Browsers,
+                                                 sim_log: Callable[..., Path]) -> None:
+    crew = logged_in(server, browsers, "maintainer")
+    answer = crew.get("/upload")
+    assert "script-src" not in answer.headers["content-security-policy"]  # default-src 'self' covers it
+    assert "frame-ancestors 'none'" in answer.headers["content-security-policy"]
+    page = soup(answer)
+    form = one(page, "#upload-form")
+    assert form["method"] == "post" and form["action"] == "/upload"
+    assert form["enctype"] == "multipart/form-data" and one(form, "input[type=file]").has_attr("multiple")
+    assert one(page, "script")["src"].startswith("/static/upload.js?v=")
+
+    log = sim_log()
+    sent = upload_form(crew, ("hover.bin", log), airframe="Hexa 7")
+    assert sent.status_code == 303 and sent.headers["location"] == "/flights/1"
+    flight = soup(crew.get("/flights/1"))
+    assert one(flight, ".summary .status")["data-status"] == "queued" and one(flight, "#pending")
+    assert one(flight, "meta[http-equiv=refresh]")["content"] == "5"
+    assert text(flight, "#metadata dd.file") == "hover.bin"
+
+    again = upload_form(crew, ("same.bin", log), ("notes.txt", NOT_A_LOG))
+    assert again.status_code == 303 and again.headers["location"] == "/flights/1"
+    flashes = soup(crew.get("/flights/1"))
+    assert text(flashes, ".flash-ok") == "same.bin: the same file was uploaded before, as log 1"
+    assert text(flashes, ".flash-error").startswith("notes.txt: ")
+
+    refused = upload_form(crew, ("notes.txt", NOT_A_LOG))
+    assert refused.status_code == 303 and refused.headers["location"] == "/upload"
+    assert text(soup(crew.get("/upload")), ".flash-error").startswith("notes.txt: ")
+    empty = crew.post("/upload", data={"csrf_token": page_csrf(crew, "/upload")})
+    assert empty.status_code == 303
+    assert text(soup(crew.get("/upload")), ".flash-error") == "choose one or more log files"
+    bad_name = upload_form(crew, ("hover.bin", log), airframe="<b>x</b>")
+    assert bad_name.status_code == 303 and bad_name.headers["location"] == "/upload"
+    assert "airframe name" in text(soup(crew.get("/upload")), ".flash-error")
+    no_token = crew.post("/upload", files=[("files", ("x.bin", log.read_bytes()))])
+    assert no_token.status_code == 403
+
+
+def test_uploads_from_several_browsers_at_once_all_arrive(server: Server, browsers: Browsers,
+                                                         sim_log: Callable[..., Path]) -> None:
+    # SQLite refuses a transaction that read and then writes after another one wrote in between
+    crews = [logged_in(server, browsers, "maintainer", f"crew{i}") for i in range(4)]
+    data = sim_log().read_bytes()
+
+    def send(i: int) -> str:
+        return upload_form(crews[i], (f"flight{i}.bin", data + bytes([i]))).headers["location"]
+
+    with ThreadPoolExecutor(len(crews)) as pool:
+        targets = sorted(pool.map(send, range(len(crews))))
+    assert targets == [f"/flights/{i}" for i in range(1, len(crews) + 1)]
+
+
+def test_one_token_serves_scripts_uploading_in_parallel(server: Server, sim_log: Callable[..., Path]) -> None:
+    token = server.token("maintainer")  # each request stamps the token's last use while others write
+    data = sim_log().read_bytes()
+
+    def send(i: int) -> tuple[int, int]:
+        with server.client(token) as script:
+            sent = script.post("/upload", files=[("files", (f"flight{i}.bin", data + bytes([i])))])
+            return sent.status_code, script.get("/", headers={"Accept": "text/html"}).status_code
+
+    with ThreadPoolExecutor(4) as pool:
+        assert set(pool.map(send, range(12))) == {(303, 200)}
+
+
+def test_a_failed_analysis_shows_its_error(server: Server, browsers: Browsers) -> None:
+    crew = logged_in(server, browsers, "maintainer")
+    only_formats = (b"\xa3\x95\x80" + bytes(86)) * 2 + b"\x01" * 64  # looks like DataFlash, holds no data
+    assert upload_form(crew, ("broken.bin", only_formats)).headers["location"] == "/flights/1"
+    run_jobs(server)
+    flight = soup(crew.get("/flights/1"))
+    assert one(flight, ".summary .status")["data-status"] == "failed"
+    assert "no DataFlash data messages" in text(flight, "#failure pre")
+    assert not flight.select("meta[http-equiv=refresh]") and not flight.select("#verdict")
+
+
+def test_names_from_the_database_render_as_text(server: Server, browsers: Browsers) -> None:
+    # the services refuse markup in airframe names and strip it from file names; the pages must not rely
+    # on that, so these rows are written past the services
+    with server.factory() as session:
+        airframe = Airframe(name=HOSTILE)
+        session.add(airframe)
+        session.flush()
+        session.add(FlightLog(sha256="0" * 64, original_name=HOSTILE + ".bin", size_bytes=1,
+                              format="dataflash-bin", uploader=HOSTILE, airframe_id=airframe.id))
+        session.add(FlightLog(sha256="1" * 64, original_name="<script>alert(2)</script>.bin", size_bytes=1,
+                              format="dataflash-bin", airframe_id=None))
+        session.commit()
+        airframe_id = airframe.id
+    crew = logged_in(server, browsers, "maintainer")
+    for path in ("/", f"/airframes/{airframe_id}", "/flights/1", "/flights/2", "/uploads?ids=1,2"):
+        answer = crew.get(path)
+        assert answer.status_code == 200, path
+        page = soup(answer)
+        assert not page.select("script") and not page.select("b") and not page.select("img"), path
+        assert not [t for t in page.find_all(True) if t.has_attr("onerror")], path
+        assert HOSTILE in page.get_text() or "<script>alert(2)</script>.bin" in page.get_text(), path
+    assert text(soup(crew.get(f"/airframes/{airframe_id}")), "h1.airframe-name") == " ".join(HOSTILE.split())
+    assert text(soup(crew.get("/")), "#unassigned td.file") == "<script>alert(2)</script>.bin"
+
+
+def test_a_hostile_file_name_arrives_sanitized_and_escaped(server: Server, browsers: Browsers,
+                                                          sim_log: Callable[..., Path]) -> None:
+    crew = logged_in(server, browsers, "maintainer")
+    assert upload_form(crew, ('"><img src=x onerror=alert(1)>.bin', sim_log())).status_code == 303
+    page = soup(crew.get("/flights/1"))
+    assert not page.select("img") and not page.select("script")
+    assert "<" not in text(page, "#metadata dd.file")
+
+
+def test_a_maintainer_renames_and_merges_airframes(server: Server, browsers: Browsers) -> None:
+    with server.factory() as session:
+        session.add_all([Airframe(name="Quad A"), Airframe(name="Quad B")])
+        session.commit()
+    crew = logged_in(server, browsers, "maintainer")
+    page = soup(crew.get("/airframes/1"))
+    rename = one(page, "#rename-form")
+    assert crew.post(str(rename["action"]), data={"name": "Quad Alpha", "csrf_token": csrf_of(rename)}
+                     ).headers["location"] == "/airframes/1"
+    page = soup(crew.get("/airframes/1"))
+    assert text(page, ".flash-ok") == "renamed to Quad Alpha" and text(page, "h1") == "Quad Alpha"
+    crew.post(str(rename["action"]), data={"name": "Quad B", "csrf_token": csrf_of(rename)})
+    assert "already called" in text(soup(crew.get("/airframes/1")), ".flash-error")
+
+    merge = one(page, "#merge-form")
+    assert [o.get_text() for o in merge.select("option")] == ["Quad B"]
+    crew.post(str(merge["action"]), data={"other": "2", "csrf_token": csrf_of(merge)})
+    assert text(soup(crew.get("/airframes/1")), ".flash-ok") == "Quad B merged into this airframe"
+    assert crew.get("/airframes/2").status_code == 404
+    assert not soup(crew.get("/airframes/1")).select("#merge-form")  # nothing left to merge
+
+
+def test_a_viewer_sees_no_forms_on_an_airframe(server: Server, browsers: Browsers) -> None:
+    with server.factory() as session:
+        session.add(Airframe(name="Quad A"))
+        session.commit()
+    viewer = logged_in(server, browsers, "viewer")
+    page = soup(viewer.get("/airframes/1"))
+    assert one(page, "#no-baseline")
+    assert [f["action"] for f in page.select("main form")] == []
