@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from datetime import UTC, datetime
 
+from app.cli_service import UsageError, add_service_commands
 from app.errors import AnalysisError, PropwatchError, SimulationError
 
 EXIT_OK, EXIT_UNUSABLE, EXIT_USAGE = 0, 1, 2
@@ -160,6 +162,35 @@ def _add_simulate(commands: argparse._SubParsersAction[argparse.ArgumentParser])
     fleet.set_defaults(run=_simulate_fleet)
 
 
+def _upload(args: argparse.Namespace) -> int:
+    from app.client import upload
+
+    token = args.token or os.environ.get("PROPWATCH_TOKEN")
+    if not token:
+        raise UsageError("give an API token with --token or PROPWATCH_TOKEN")
+    return upload(files=args.files, url=args.url, token=token, airframe=args.airframe, wait=args.wait,
+                  fail_on=args.fail_on, timeout_s=args.timeout, quiet=args.quiet)
+
+
+def _add_upload(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    up = commands.add_parser(
+        "upload", help="upload logs to a propwatch server (for scripts and CI)",
+        description="Upload each FILE over the REST API; with --wait, wait for its verdict. Exit codes: "
+        "0 ok, 1 a file or the server refused, 2 usage, 3 a verdict matched --fail-on.",
+    )
+    up.add_argument("files", nargs="+", metavar="FILE", help="a flight log")
+    up.add_argument("--url", required=True, help="the server, e.g. http://127.0.0.1:8000")
+    up.add_argument("--token", default=None, help="an API token of a maintainer (or PROPWATCH_TOKEN)")
+    up.add_argument("--airframe", default=None, metavar="NAME",
+                    help="the airframe, when the log names no board")
+    up.add_argument("--wait", action="store_true", help="wait until every file is analysed")
+    up.add_argument("--fail-on", choices=("fault", "suspect"), default=None,
+                    help="exit 3 when a verdict is this bad or worse (implies --wait)")
+    up.add_argument("--timeout", type=float, default=900.0, metavar="S", help="longest wait per file (900)")
+    up.add_argument("--quiet", action="store_true", help="no progress bars")
+    up.set_defaults(run=_upload)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="propwatch", description="Find damaged propellers from multirotor flight logs."
@@ -171,6 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.set_defaults(run=_inspect)
     _add_analyze(commands)
     _add_simulate(commands)
+    add_service_commands(commands)
+    _add_upload(commands)
     return parser
 
 
@@ -181,6 +214,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PropwatchError as err:
         print(f"propwatch: {err}", file=sys.stderr)
         return EXIT_UNUSABLE
+    except UsageError as err:
+        print(f"propwatch: {err}", file=sys.stderr)
+        return EXIT_USAGE
     return code
 
 
