@@ -20,7 +20,7 @@ from app.config import Settings
 from app.db.engine import begin_write
 from app.db.models import Baseline
 from app.errors import UploadTooLargeError
-from app.services import airframes, baselines, history, ingest, reports, users
+from app.services import airframes, baselines, history, ingest, removal, reports, users
 from app.services.history import AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES, blob_path
 from app.web.deps import AdminDep, MaintainerDep, SessionDep, SettingsDep, ViewerDep
@@ -152,6 +152,14 @@ def get_log(log_id: int, request: Request, session: SessionDep, _: ViewerDep) ->
     return LogDetail(**_log_ref(request, entry).model_dump(), file=entry.log.original_name,
                      error=entry.error,
                      analysis=FlightAnalysis.model_validate(document) if document else None)
+
+
+@router.delete("/logs/{log_id}", status_code=204, responses={
+    **NOT_FOUND, 409: _problem("a baseline was made from this log")})
+def delete_log(log_id: int, session: SessionDep, settings: SettingsDep, principal: MaintainerDep) -> None:
+    """Delete a log with its analyses and pictures; a log a baseline was made from is refused (409)."""
+    begin_write(session)
+    removal.delete_log(session=session, settings=settings, log_id=log_id, actor=principal.name)
 
 
 @router.get("/logs/{log_id}/snowflakes/{axis}.png", response_class=FileResponse,

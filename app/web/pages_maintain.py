@@ -10,8 +10,9 @@ from typing import Annotated, BinaryIO
 from fastapi import APIRouter, File, Form, Request, UploadFile
 from fastapi.responses import Response
 
-from app.errors import InputError, LogFormatError, UploadTooLargeError
-from app.services import airframes, baselines, history, ingest
+from app.db.engine import begin_write
+from app.errors import ConflictError, InputError, LogFormatError, UploadTooLargeError
+from app.services import airframes, baselines, history, ingest, removal
 from app.storage import CHUNK_BYTES, safe_filename
 from app.web.deps import MaintainerDep, SessionDep, SettingsDep, ViewerDep
 from app.web.render import ACTIVE, REFRESH_S, attempt, flash, page, see_other
@@ -112,3 +113,20 @@ def merge(request: Request, session: SessionDep, settings: SettingsDep, principa
         return f"{dropped} merged into this airframe"
 
     return attempt(request, session, f"/airframes/{airframe_id}", action)
+
+
+@router.post("/flights/{log_id}/delete")
+def delete(request: Request, session: SessionDep, settings: SettingsDep, principal: MaintainerDep,
+           log_id: int) -> Response:
+    """Delete a log; back to its airframe (or the fleet), or to the log with the reason it stays."""
+    log = history.flight(session=session, log_id=log_id).log
+    back = f"/airframes/{log.airframe_id}" if log.airframe_id is not None else "/"
+    begin_write(session)
+    try:
+        name = removal.delete_log(session=session, settings=settings, log_id=log_id, actor=principal.name)
+    except ConflictError as err:
+        session.rollback()
+        flash(request, str(err), "error")
+        return see_other(f"/flights/{log_id}")
+    flash(request, f"{name} deleted")
+    return see_other(back)
