@@ -29,6 +29,7 @@ if TYPE_CHECKING:
 
 ROLES = ("viewer", "maintainer", "admin")  # app.db.models.ROLES, named here without importing SQLAlchemy
 ACTOR = "cli"
+SUPERVISE_S = 2.0
 Command = Callable[[argparse.Namespace], int]
 
 
@@ -188,6 +189,17 @@ def _stop_workers(workers: list[subprocess.Popen[bytes]]) -> None:
             proc.wait()
 
 
+def _supervise(workers: list[subprocess.Popen[bytes]], settings: Settings, stop: threading.Event) -> None:
+    """Start a worker again when one exits while the server runs: its job is released by its lease."""
+    log = logging.getLogger("app.serve")
+    while not stop.wait(SUPERVISE_S):
+        for i, proc in enumerate(workers):
+            if proc.poll() is not None and not stop.is_set():
+                log.warning("worker %d (pid %d) exited with %s; starting another", i, proc.pid,
+                            proc.returncode)
+                workers[i] = _start_worker(settings)
+
+
 def _exit_on_sigterm(_signum: int, _frame: object) -> NoReturn:
     raise SystemExit(0)
 
@@ -218,6 +230,8 @@ def _serve(args: argparse.Namespace) -> int:
     host = f"[{args.host}]" if ":" in args.host else args.host
     print(f"propwatch: serving on http://{host}:{args.port}/", flush=True)
     workers = [_start_worker(settings) for _ in range(args.workers)]
+    stop = threading.Event()
+    threading.Thread(target=_supervise, args=(workers, settings, stop), daemon=True).start()
     config = uvicorn.Config(create_app(settings, engine), host=args.host, port=args.port, log_level="info")
     # uvicorn shuts down on SIGTERM, then raises it again: this makes that an exit that stops the workers
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
@@ -226,6 +240,7 @@ def _serve(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     finally:
+        stop.set()
         _stop_workers(workers)
     return 0
 

@@ -218,3 +218,31 @@ def _healthy(url: str) -> bool:
         return httpx.get(url, timeout=2).status_code == 200
     except httpx.HTTPError:
         return False
+
+
+def _children(pid: int) -> set[int]:
+    """Child processes of any thread of ``pid`` (a restarted worker is the supervising thread's child)."""
+    tasks = Path(f"/proc/{pid}/task").iterdir()
+    return {int(p) for task in tasks for p in (task / "children").read_text().split()}
+
+
+def test_serve_starts_a_worker_again_when_one_dies(data_dir: Path) -> None:
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
+    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40}
+    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "2"]
+    serve = subprocess.Popen(command, env=env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz") and len(_children(serve.pid)) == 2,
+                 timeout_s=60)
+        first = _children(serve.pid)
+        victim = min(first)
+        os.kill(victim, signal.SIGKILL)
+        wait_for(lambda: len(_children(serve.pid)) == 2 and victim not in _children(serve.pid), timeout_s=30)
+        assert (first - {victim}) < _children(serve.pid)
+    finally:
+        serve.send_signal(signal.SIGTERM)
+        _, err = serve.communicate(timeout=60)
+    assert serve.returncode == 0, err
+    assert f"worker 0 (pid {victim}) exited with -9; starting another" in err or \
+        f"worker 1 (pid {victim}) exited with -9; starting another" in err

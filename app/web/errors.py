@@ -3,9 +3,12 @@ page for browsers (and a redirect to the login page when they are not logged in)
 
 from __future__ import annotations
 
+from urllib.parse import quote
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse, Response
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.errors import (
     AnalysisError,
@@ -45,7 +48,8 @@ def wants_html(request: Request) -> bool:
 def _answer(request: Request, status: int, detail: str) -> Response:
     if wants_html(request):
         if status == 401:
-            return RedirectResponse(f"/login?next={request.url.path}", status_code=303)
+            target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
+            return RedirectResponse(f"/login?next={quote(target, safe='/')}", status_code=303)
         templates = request.app.state.templates
         page: Response = templates.TemplateResponse(
             request, "error.html", {"status": status, "detail": detail}, status_code=status)
@@ -69,6 +73,17 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(PropwatchError)
     async def _propwatch_error(request: Request, err: PropwatchError) -> Response:
         return _answer(request, status_of(err), str(err))
+
+    # unknown paths and wrong methods: a page for browsers, {"detail"} for scripts
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, err: StarletteHTTPException) -> Response:
+        detail = err.detail if isinstance(err.detail, str) else "the request cannot be served"
+        if err.status_code == 404 and detail == "Not Found":
+            detail = f"there is nothing at {request.url.path}"
+        answer = _answer(request, err.status_code, detail)
+        for name, value in (err.headers or {}).items():
+            answer.headers.setdefault(name, value)
+        return answer
 
     # the contract's errors are {"detail": str}; FastAPI's own would be a list of objects
     @app.exception_handler(RequestValidationError)

@@ -64,7 +64,17 @@ def test_logged_out_browsers_are_sent_to_login(server: Server, browsers: Browser
     with browsers() as client:
         answer = client.get(path)
     assert answer.status_code == 303
-    assert answer.headers["location"] == f"/login?next={path.split('?')[0]}"
+    assert answer.headers["location"] == f"/login?next={path.replace('?', '%3F').replace('=', '%3D')}"
+
+
+def test_unknown_pages_are_an_error_page_for_browsers_and_detail_for_scripts(server: Server,
+                                                                            browsers: Browsers) -> None:
+    client = logged_in(server, browsers, "viewer")
+    answer = client.get("/no/such/page")
+    assert answer.status_code == 404 and "there is nothing at /no/such/page" in text(soup(answer), "main")
+    with server.client(server.token("viewer")) as script:
+        missing = script.get("/api/v1/nothing")
+    assert missing.status_code == 404 and missing.json() == {"detail": "there is nothing at /api/v1/nothing"}
 
 
 def test_login_returns_to_the_page_asked_for(server: Server, browsers: Browsers) -> None:
