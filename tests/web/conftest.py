@@ -129,9 +129,12 @@ def sim_log(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
 
 
 @pytest.fixture
-def browsers(server: Server) -> Iterator[Callable[[], httpx.Client]]:
-    """New browser-like clients of ``server`` (they accept HTML, so errors come back as pages), each with
-    its own cookie jar; all closed when the test ends."""
+def browsers(request: pytest.FixtureRequest) -> Iterator[Callable[[], httpx.Client]]:
+    """New browser-like clients of the test's server (``any_server`` when the test uses it, else
+    ``server``); they accept HTML, so errors come back as pages; each has its own cookie jar; all are
+    closed when the test ends."""
+    server: Server = request.getfixturevalue("any_server" if "any_server" in request.fixturenames
+                                             else "server")
     opened: list[httpx.Client] = []
 
     def new() -> httpx.Client:

@@ -38,16 +38,17 @@ def verdicts(page: BeautifulSoup, selector: str) -> list[str]:
 
 
 @pytest.mark.realdata
-def test_a_baseline_set_on_the_page_turns_a_cut_prop_into_a_fault(server: Server, browsers: Browsers) -> None:
+def test_a_baseline_set_on_the_page_turns_a_cut_prop_into_a_fault(any_server: Server,
+                                                                  browsers: Browsers) -> None:
     good, cut = realdata_path(GOOD), realdata_path(CUT)
-    crew = logged_in(server, browsers, "maintainer", "mo")
+    crew = logged_in(any_server, browsers, "maintainer", "mo")
     sent = upload_form(crew, (good.name, good), (cut.name, cut))
     assert sent.status_code == 303 and sent.headers["location"] == "/uploads?ids=1,2"
     uploaded = soup(crew.get("/uploads?ids=1,2"))
     assert [r["data-log-id"] for r in uploaded.select("table.flights tbody tr")] == ["1", "2"]
     assert {s["data-status"] for s in uploaded.select(".status")} == {"queued"}
     assert one(uploaded, "meta[http-equiv=refresh]")
-    assert run_jobs(server) == 2
+    assert run_jobs(any_server) == 2
 
     fleet = soup(crew.get("/"))
     row = one(fleet, "#fleet tbody tr")  # one board id in both logs: one airframe
@@ -69,7 +70,7 @@ def test_a_baseline_set_on_the_page_turns_a_cut_prop_into_a_fault(server: Server
     flashed = soup(crew.get(airframe))
     assert "baseline 1 set from 1 flight(s)" in text(flashed, ".flash-ok")
     assert {s["data-status"] for s in flashed.select("table.history .status")} == {"queued"}
-    assert run_jobs(server) == 2
+    assert run_jobs(any_server) == 2
 
     after = soup(crew.get(airframe))
     assert not after.select("#no-baseline") and not after.select("script")
@@ -228,11 +229,11 @@ def test_a_hostile_file_name_arrives_sanitized_and_escaped(server: Server, brows
     assert "<" not in text(page, "#metadata dd.file")
 
 
-def test_a_maintainer_renames_and_merges_airframes(server: Server, browsers: Browsers) -> None:
-    with server.factory() as session:
+def test_a_maintainer_renames_and_merges_airframes(any_server: Server, browsers: Browsers) -> None:
+    with any_server.factory() as session:
         session.add_all([Airframe(name="Quad A"), Airframe(name="Quad B")])
         session.commit()
-    crew = logged_in(server, browsers, "maintainer")
+    crew = logged_in(any_server, browsers, "maintainer")
     page = soup(crew.get("/airframes/1"))
     rename = one(page, "#rename-form")
     assert crew.post(str(rename["action"]), data={"name": "Quad Alpha", "csrf_token": csrf_of(rename)}
