@@ -1,7 +1,8 @@
 # propwatch: the web service and, with another command, a worker (same image).
 #   docker build -t propwatch .
 #   docker run -p 8000:8000 -v propwatch-data:/data -e PROPWATCH_SECRET_KEY=... propwatch
-#   docker run -v propwatch-data:/data -e PROPWATCH_DATABASE_URL=... propwatch worker
+#   docker run --no-healthcheck -v propwatch-data:/data -e PROPWATCH_DATABASE_URL=... propwatch worker
+# (the HEALTHCHECK asks the web server; a worker container serves none)
 
 FROM python:3.11-slim AS build
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1

@@ -6,6 +6,7 @@ Everything the service keeps lives under one data dir: ``blobs/<sha256>`` (the u
 
 from __future__ import annotations
 
+import secrets
 from functools import cached_property
 from pathlib import Path
 
@@ -13,7 +14,6 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 MIN_SECRET_CHARS = 32
-DEMO_SECRET = "propwatch-demo-secret-do-not-use-in-production"
 
 
 class Settings(BaseSettings):
@@ -45,13 +45,14 @@ class Settings(BaseSettings):
             return self.database_url
         return f"sqlite:///{(self.data_dir / 'propwatch.db').resolve()}"
 
-    @property
+    @cached_property
     def signing_key(self) -> str:
-        """The cookie-signing secret: the configured one, or in demo mode a fixed, public one."""
+        """The cookie-signing secret: the configured one, or in demo mode a random one of this process
+        (its sessions end with it). A key known to all would let anyone forge the demo admin's session."""
         if self.secret_key is not None:
             return self.secret_key
         if self.demo:
-            return DEMO_SECRET
+            return secrets.token_urlsafe(32)
         raise ValueError("PROPWATCH_SECRET_KEY is not set (a random string of 32+ characters; "
                          "only demo mode runs without one)")
 

@@ -21,9 +21,7 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
 
 Role = Literal["viewer", "maintainer", "admin"]
-JobStatus = Literal["queued", "running", "done", "failed"]
 ROLES: tuple[Role, ...] = ("viewer", "maintainer", "admin")
-JOB_STATUSES: tuple[JobStatus, ...] = ("queued", "running", "done", "failed")
 
 
 def utcnow() -> datetime:

@@ -8,7 +8,7 @@ import unicodedata
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from app.db.models import Airframe, Baseline, FlightLog
+from app.db.models import Airframe, Baseline, FlightLog, Job
 from app.errors import ConflictError, InputError, NotFoundError
 from app.services import audit, jobs
 
@@ -96,9 +96,12 @@ def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None,
     )
     moved_logs = list(session.scalars(select(FlightLog.id).where(FlightLog.airframe_id == drop_id)))
     session.execute(update(FlightLog).where(FlightLog.airframe_id == drop_id).values(airframe_id=keep_id))
-    if keep_has_active:
+    if keep_has_active:  # a queued job reads the airframe when it runs: it is up to date already
+        queued = set(session.scalars(select(Job.log_id).where(Job.status == "queued",
+                                                              Job.log_id.in_(moved_logs))))
         for log_id in moved_logs:
-            jobs.enqueue(session=session, log_id=log_id, max_attempts=max_attempts)
+            if log_id not in queued:
+                jobs.enqueue(session=session, log_id=log_id, max_attempts=max_attempts)
     board = drop.board_id
     audit.record(session=session, actor=actor, action="merge", target=f"airframe {keep_id}",
                  detail={"merged": drop_id, "merged_name": drop.name, "baselines": moved})

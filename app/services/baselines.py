@@ -12,13 +12,29 @@ from app.analysis.stored import baseline_to_dict
 from app.analyze import baseline_dict
 from app.config import Settings
 from app.db.engine import begin_write
-from app.db.models import Baseline, BaselineLog, FlightLog, Job
+from app.db.models import Airframe, Baseline, BaselineLog, FlightLog, Job
 from app.errors import InputError, LogFormatError, NotFoundError
 from app.logs import read_log
-from app.services import airframes, audit, jobs
+from app.services import audit, jobs
 from app.storage import blob_path
 
 MAX_NOTE_CHARS = 500
+
+
+def _flights(session: Session, airframe_id: int, ids: list[int]) -> tuple[Airframe, list[FlightLog]]:
+    """The airframe and the chosen flights of it, as stored now; NotFoundError or InputError otherwise."""
+    airframe = session.get(Airframe, airframe_id, populate_existing=True)
+    if airframe is None:
+        raise NotFoundError(f"no airframe {airframe_id}")
+    rows = list(session.scalars(select(FlightLog).where(FlightLog.id.in_(ids)).order_by(FlightLog.id)
+                                .execution_options(populate_existing=True)))
+    missing = sorted(set(ids) - {r.id for r in rows})
+    if missing:
+        raise NotFoundError(f"no log {missing[0]}")
+    foreign = [r.id for r in rows if r.airframe_id != airframe.id]
+    if foreign:
+        raise InputError(f"log {foreign[0]} is not a flight of airframe {airframe.name!r}")
+    return airframe, rows
 
 
 def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_ids: list[int], note: str,
@@ -27,19 +43,13 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
 
     AnalysisError when the flights hold too little hover; nothing changes then.
     """
-    airframe = airframes.get(session=session, airframe_id=airframe_id)
     ids = sorted(set(log_ids))
+    airframe, rows = _flights(session, airframe_id, ids)
     if not ids:
         raise InputError("a baseline needs at least one flight")
     if len(note) > MAX_NOTE_CHARS:
         raise InputError(f"the note is longer than {MAX_NOTE_CHARS} characters")
-    rows = session.scalars(select(FlightLog).where(FlightLog.id.in_(ids))).all()
-    missing = sorted(set(ids) - {r.id for r in rows})
-    if missing:
-        raise NotFoundError(f"no log {missing[0]}")
-    foreign = [r.id for r in rows if r.airframe_id != airframe.id]
-    if foreign:
-        raise InputError(f"log {foreign[0]} is not a flight of airframe {airframe.name!r}")
+    session.commit()  # the logs are read and the baseline built outside any transaction
     parsed = []
     for row in rows:
         try:
@@ -48,8 +58,10 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
             raise InputError(f"log {row.id} cannot be a baseline: {err}") from None
     engine = build_baseline(parsed)
     stats = baseline_dict(engine)["axes"]
-    # a fresh, writing transaction: the reads above are stale once a worker commits during the build
+    # a fresh, writing transaction, and the flights read again: one may have been deleted, or the
+    # airframe merged into another, while the baseline was built
     begin_write(session)
+    airframe, rows = _flights(session, airframe_id, ids)
     session.execute(update(Baseline).where(Baseline.airframe_id == airframe.id, Baseline.active)
                     .values(active=False))
     stored = Baseline(airframe_id=airframe.id, note=note.strip(), created_by=actor, active=True,

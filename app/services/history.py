@@ -3,7 +3,7 @@ one flight. Nothing here reads a log or recomputes a score."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime
 
 from sqlalchemy import func, select
@@ -60,7 +60,6 @@ class AirframeHistory:
     airframe: Airframe
     flights: list[FlightEntry]  # newest first
     baselines: list[Baseline]  # newest first; the active one is marked
-    events: list[tuple[datetime, str, str]] = field(default_factory=list)  # (when, kind, text)
 
 
 def log_status(log: FlightLog) -> str:
@@ -115,13 +114,10 @@ def unassigned(*, session: Session) -> list[FlightEntry]:
 
 
 def history(*, session: Session, airframe_id: int) -> AirframeHistory:
-    """An airframe's flights with their latest verdicts, and its baselines as events."""
+    """An airframe's flights with their latest verdicts, and its baselines."""
     airframe = airframes.get(session=session, airframe_id=airframe_id)
     baselines = sorted(airframe.baselines, key=lambda b: b.id, reverse=True)
-    flights = _entries(session, airframe_id)
-    events = [(b.created_at, "baseline", f"baseline {b.id} set by {b.created_by or 'unknown'}"
-               + (f": {b.note}" if b.note else "")) for b in baselines]
-    return AirframeHistory(airframe, flights, baselines, sorted(events, reverse=True))
+    return AirframeHistory(airframe, _entries(session, airframe_id), baselines)
 
 
 def counts(*, session: Session) -> dict[str, int]:

@@ -38,6 +38,7 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
         begin_write(session)  # it reads (is it known?) and then writes: concurrent uploads must queue
         existing = session.scalar(select(FlightLog).where(FlightLog.sha256 == staged.sha256))
         if existing is not None:
+            session.commit()  # ends the write transaction: the caller may go on to stage more bytes
             staged.path.unlink(missing_ok=True)
             return Ingested(existing, created=False)
         fmt = sniff(str(staged.path))

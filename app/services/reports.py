@@ -16,8 +16,6 @@ from app.errors import NotFoundError
 from app.services import history
 from app.services.history import FlightEntry
 
-AXES = ("x", "y", "z")
-
 
 def engine_document(analysis: Analysis) -> dict[str, Any]:
     params = analysis.params or {}

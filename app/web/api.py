@@ -19,7 +19,7 @@ from fastapi.routing import APIRoute
 from app.config import Settings
 from app.db.engine import begin_write
 from app.db.models import Baseline
-from app.errors import UploadTooLargeError
+from app.errors import NotFoundError, UploadTooLargeError
 from app.services import airframes, baselines, history, ingest, removal, reports, users
 from app.services.history import AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES, blob_path
@@ -177,8 +177,11 @@ def get_snowflake(log_id: int, axis: Axis, session: SessionDep, settings: Settin
 def get_log_file(log_id: int, session: SessionDep, settings: SettingsDep, _: ViewerDep) -> FileResponse:
     """The log as uploaded, under its sanitized file name."""
     log = history.flight(session=session, log_id=log_id).log
-    return FileResponse(blob_path(settings, log.sha256), media_type="application/octet-stream",
-                        filename=log.original_name, headers={"X-Content-Type-Options": "nosniff"})
+    path = blob_path(settings, log.sha256)
+    if not path.is_file():  # e.g. the data dir is not mounted here: a reason, not a bare 500
+        raise NotFoundError(f"the file of log {log_id} is missing from the data dir")
+    return FileResponse(path, media_type="application/octet-stream", filename=log.original_name,
+                        headers={"X-Content-Type-Options": "nosniff"})
 
 
 # -- airframes -----------------------------------------------------------------------------------------

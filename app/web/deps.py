@@ -13,6 +13,7 @@ from typing import Annotated
 
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session, sessionmaker
+from starlette.concurrency import run_in_threadpool
 
 from app.config import Settings
 from app.errors import AuthError, ForbiddenError
@@ -60,17 +61,23 @@ async def _check_csrf(request: Request) -> None:
         raise ForbiddenError("the form has expired or did not come from this site; reload the page")
 
 
+def _token_principal(session: Session, token: str) -> Principal:
+    principal = users.principal_for_token(session=session, token=token)
+    session.commit()  # last_used_at
+    return principal
+
+
 async def current_principal(request: Request, session: SessionDep) -> Principal:
-    """The caller, or AuthError (401)."""
+    """The caller, or AuthError (401). The database is asked from the thread pool: a query waiting for
+    a lock (the token's UPDATE on a busy SQLite file) must not stall the event loop, and every request
+    with it."""
     header = request.headers.get("authorization", "")
     if header.lower().startswith("bearer "):
-        principal = users.principal_for_token(session=session, token=header[7:].strip())
-        session.commit()  # last_used_at
-        return principal
+        return await run_in_threadpool(_token_principal, session, header[7:].strip())
     user_id = request.session.get("user_id")
     if not isinstance(user_id, int):
         raise AuthError("log in, or send an API token as 'Authorization: Bearer <token>'")
-    principal = users.principal_for_user(session=session, user_id=user_id)
+    principal = await run_in_threadpool(users.principal_for_user, session=session, user_id=user_id)
     if request.method not in SAFE_METHODS:
         await _check_csrf(request)
     return principal

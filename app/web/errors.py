@@ -1,13 +1,17 @@
 """The one place where propwatch's errors become HTTP answers: ``{"detail": str}`` for the API, a
-page for browsers (and a redirect to the login page when they are not logged in)."""
+page for browsers (and a redirect to the login page when they are not logged in). A database that
+cannot be reached, or stays locked past its busy timeout, is a 503."""
 
 from __future__ import annotations
 
+import logging
 from urllib.parse import quote
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse, Response
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeoutError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.errors import (
@@ -21,6 +25,10 @@ from app.errors import (
     PropwatchError,
     UploadTooLargeError,
 )
+from app.web.render import SECURITY_HEADERS
+
+log = logging.getLogger(__name__)
+UNAVAILABLE = "the database is unavailable or busy; try again shortly"
 
 STATUS: dict[type[PropwatchError], int] = {
     LogFormatError: 400,
@@ -52,7 +60,8 @@ def _answer(request: Request, status: int, detail: str) -> Response:
             return RedirectResponse(f"/login?next={quote(target, safe='/')}", status_code=303)
         templates = request.app.state.templates
         page: Response = templates.TemplateResponse(
-            request, "error.html", {"status": status, "detail": detail}, status_code=status)
+            request, "error.html", {"status": status, "detail": detail}, status_code=status,
+            headers=SECURITY_HEADERS)
         return page
     headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
     return JSONResponse({"detail": detail}, status_code=status, headers=headers)
@@ -84,6 +93,13 @@ def install(app: FastAPI) -> None:
         for name, value in (err.headers or {}).items():
             answer.headers.setdefault(name, value)
         return answer
+
+    # the reason goes to the server's log only: the statement and its parameters are no one else's
+    @app.exception_handler(OperationalError)
+    @app.exception_handler(PoolTimeoutError)
+    async def _database_error(request: Request, err: Exception) -> Response:
+        log.error("%s %s: the database cannot be used", request.method, request.url.path, exc_info=err)
+        return _answer(request, 503, UNAVAILABLE)
 
     # the contract's errors are {"detail": str}; FastAPI's own would be a list of objects
     @app.exception_handler(RequestValidationError)

@@ -1,5 +1,5 @@
 """Admins' pages: users with their roles, and API tokens (a new token is shown once, then only its
-prefix)."""
+prefix). Each form's request read who is logged in: its writes start with ``begin_write``."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Form, Request
 from fastapi.responses import Response
 
+from app.db.engine import begin_write
 from app.db.models import ROLES
 from app.services import history, users
 from app.web.deps import AdminDep, SessionDep
@@ -29,6 +30,7 @@ def create_user(request: Request, session: SessionDep, principal: AdminDep, name
                                  actor=principal.name)
         return f"user {user.name} created as {user.role}"
 
+    begin_write(session)
     return attempt(request, session, "/admin/users", action)
 
 
@@ -43,6 +45,7 @@ def tokens_page(request: Request, session: SessionDep, principal: AdminDep) -> R
 def create_token(request: Request, session: SessionDep, principal: AdminDep, name: Annotated[str, Form()],
                  role: Annotated[str, Form()]) -> Response:
     """Answered with a page, not a redirect: the plain token exists only in this one response."""
+    begin_write(session)
     try:
         token, plain = users.create_token(session=session, name=name, role=role,
                                           created_by=principal.user_id, actor=principal.name)
@@ -61,4 +64,5 @@ def revoke_token(request: Request, session: SessionDep, principal: AdminDep, tok
         row = users.revoke_token(session=session, token_id=token_id, actor=principal.name)
         return f"token {row.name} ({row.prefix}…) revoked"
 
+    begin_write(session)
     return attempt(request, session, "/admin/tokens", action)

@@ -1,5 +1,6 @@
 """Maintainers' pages: uploading logs without JavaScript, setting a baseline, renaming and merging
-airframes. Each form POST redirects back to a page that shows what happened."""
+airframes. Each form POST redirects back to a page that shows what happened. A form that reads and then
+writes starts with ``begin_write``, as the API's routes do (see ``app.web.api``)."""
 
 from __future__ import annotations
 
@@ -99,6 +100,7 @@ def rename(request: Request, session: SessionDep, principal: MaintainerDep, airf
         renamed = airframes.rename(session=session, airframe_id=airframe_id, name=name, actor=principal.name)
         return f"renamed to {renamed.name}"
 
+    begin_write(session)
     return attempt(request, session, f"/airframes/{airframe_id}", action)
 
 
@@ -112,6 +114,7 @@ def merge(request: Request, session: SessionDep, settings: SettingsDep, principa
                         max_attempts=settings.job_max_attempts)
         return f"{dropped} merged into this airframe"
 
+    begin_write(session)
     return attempt(request, session, f"/airframes/{airframe_id}", action)
 
 

@@ -52,6 +52,15 @@ def test_the_upload_comes_back_as_uploaded(server: Server, sim_log: Callable[...
                    "url": f"{server.url}/flights/{log_id}", "error": None, "analysis": None}
 
 
+def test_a_log_whose_file_is_missing_is_404_with_a_reason(server: Server,
+                                                          sim_log: Callable[..., Path]) -> None:
+    with server.client(server.token("viewer")) as reader, server.client(server.token("maintainer")) as client:
+        log_id = upload(client, sim_log(duration_s=49.0, imu_rate_hz=25)).json()["id"]
+        next(server.settings.blobs_dir.iterdir()).unlink()  # e.g. the data dir is not mounted on this host
+        answer = reader.get(f"/api/v1/logs/{log_id}/file")
+    assert problem(answer, 404) == f"the file of log {log_id} is missing from the data dir"
+
+
 @pytest.mark.parametrize(("data", "says"), [
     (PNG, "a PNG image"), (b"flight notes: props changed\n" * 20, "text"), (b"\0" * 4096, "zero bytes"),
     (b"%PDF-1.7\n", "a PDF"), (b"\x8a\x01\xfe\x20" * 500, "binary data")])

@@ -4,16 +4,21 @@ and the real worker: structure, not whole HTML strings."""
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 from bs4 import BeautifulSoup
+from sqlalchemy import func, select
 
-from app.db.models import Airframe, FlightLog
+from app.db.engine import session_scope
+from app.db.models import Airframe, ApiToken, FlightLog, User
+from app.services import audit
 from tests.conftest import realdata_path
-from tests.web.conftest import Server
+from tests.web.conftest import PASSWORD, Server
 from tests.web.pages_support import (
     PNG_MAGIC,
     Browsers,
@@ -259,3 +264,49 @@ def test_a_viewer_sees_no_forms_on_an_airframe(server: Server, browsers: Browser
     page = soup(viewer.get("/airframes/1"))
     assert one(page, "#no-baseline")
     assert [f["action"] for f in page.select("main form")] == []
+
+
+@contextmanager
+def busy_worker(server: Server) -> Iterator[None]:
+    """Another connection committing all the time, as workers storing results do."""
+    stop = threading.Event()
+
+    def commit() -> None:
+        while not stop.is_set():
+            with session_scope(server.factory) as session:
+                audit.record(session=session, actor="worker", action="analyze", target="log 0")
+
+    thread = threading.Thread(target=commit)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
+def test_the_forms_of_maintainers_and_admins_work_while_a_worker_commits(server: Server,
+                                                                        browsers: Browsers) -> None:
+    # each form's request reads (who is logged in, is the name free?), then writes: on SQLite that fails
+    # at once when another connection committed in between, unless the request took the write lock first
+    with server.factory() as session:
+        session.add_all([Airframe(name=f"Quad {i}") for i in range(6)])
+        session.commit()
+    crew, admin = logged_in(server, browsers, "maintainer"), logged_in(server, browsers, "admin")
+    csrf, admin_csrf = page_csrf(crew), page_csrf(admin)
+    answers = []
+    with busy_worker(server):
+        for i in range(8):
+            answers.append(crew.post("/airframes/1/rename", data={"name": f"Quad A{i}", "csrf_token": csrf}))
+            answers.append(admin.post("/admin/users", data={"name": f"crew{i}", "role": "viewer",
+                                                            "password": PASSWORD, "csrf_token": admin_csrf}))
+            answers.append(admin.post("/admin/tokens", data={"name": f"ci{i}", "role": "viewer",
+                                                             "csrf_token": admin_csrf}))
+            answers.append(admin.post(f"/admin/tokens/{i + 1}/revoke", data={"csrf_token": admin_csrf}))
+        for other in range(2, 7):
+            answers.append(crew.post("/airframes/1/merge", data={"other": str(other), "csrf_token": csrf}))
+    assert [a.status_code for a in answers] == [303, 303, 200, 303] * 8 + [303] * 5
+    with server.factory() as session:
+        assert [a.name for a in session.scalars(select(Airframe))] == ["Quad A7"]
+        assert len(session.scalars(select(ApiToken).where(ApiToken.revoked_at.is_not(None))).all()) == 8
+        assert session.scalar(select(func.count()).select_from(User)) == 10

@@ -3,9 +3,18 @@ the admin pages for users and tokens; over real HTTP."""
 
 from __future__ import annotations
 
-import pytest
+import json
+from base64 import b64encode
+from contextlib import contextmanager
+from pathlib import Path
 
-from tests.web.conftest import PASSWORD, Server
+import pytest
+from itsdangerous import TimestampSigner
+
+from app.config import Settings
+from app.db.engine import make_engine
+from app.web.app import SESSION_COOKIE
+from tests.web.conftest import PASSWORD, Server, _serve
 from tests.web.pages_support import Browsers, csrf_of, log_in, logged_in, one, page_csrf, soup, text
 
 
@@ -72,6 +81,9 @@ def test_unknown_pages_are_an_error_page_for_browsers_and_detail_for_scripts(ser
     client = logged_in(server, browsers, "viewer")
     answer = client.get("/no/such/page")
     assert answer.status_code == 404 and "there is nothing at /no/such/page" in text(soup(answer), "main")
+    # the page repeats what was asked for: it gets the headers every page has (no framing, no scripts)
+    assert "frame-ancestors 'none'" in answer.headers["content-security-policy"]
+    assert answer.headers["x-content-type-options"] == "nosniff"
     with server.client(server.token("viewer")) as script:
         missing = script.get("/api/v1/nothing")
     assert missing.status_code == 404 and missing.json() == {"detail": "there is nothing at /api/v1/nothing"}
@@ -186,3 +198,22 @@ def test_pages_answer_a_missing_thing_with_the_error_page(server: Server, browse
         assert one(page, ".error")["data-status"] == "404"
         assert "999" in text(page, ".error .detail")
         assert one(page, "form[action='/logout']")  # still logged in, and the nav says so
+
+
+def test_a_demo_server_accepts_no_session_it_did_not_sign(tmp_path: Path) -> None:
+    # demo mode runs without a configured secret; a key everyone can read in the source would let anyone
+    # who reaches the server sign {"user_id": 1} and act as the demo admin
+    url = f"sqlite:///{tmp_path / 'propwatch.db'}"
+    settings = Settings(data_dir=tmp_path / "data", database_url=url, demo=True)
+    with contextmanager(_serve)(settings, make_engine(url)) as demo:
+        demo.user("demo", "admin")
+        payload = b64encode(json.dumps({"user_id": 1}).encode())
+        for key in ("propwatch-demo-secret-do-not-use-in-production", ""):
+            with demo.client() as forger:
+                forger.headers["Accept"] = "text/html"
+                forger.cookies.set(SESSION_COOKIE, TimestampSigner(key).sign(payload).decode())
+                answer = forger.get("/admin/users")
+                assert answer.status_code == 303 and answer.headers["location"].startswith("/login")
+        with demo.client() as browser:
+            assert log_in(browser, "demo").status_code == 303  # its own sessions work
+            assert browser.get("/admin/users").status_code == 200
