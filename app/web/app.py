@@ -19,6 +19,7 @@ from app.db.engine import make_engine, session_factory
 from app.storage import ensure_dirs
 from app.web import api, errors, pages
 from app.web.deps import ViewerDep
+from app.web.limits import BodyLimit
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES_DIR = ROOT / "templates"
@@ -52,6 +53,8 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     app.add_middleware(SessionMiddleware, secret_key=settings.signing_key, session_cookie=SESSION_COOKIE,
                        max_age=settings.session_max_age_s, same_site="lax",
                        https_only=settings.secure_cookies)
+    # outermost: a body over its limit is refused before sessions, routing or form parsing see it
+    app.add_middleware(BodyLimit, max_upload_bytes=settings.max_upload_bytes, session_cookie=SESSION_COOKIE)
     app.mount("/static", StaticFiles(directory=str(STATIC_DIR)), name="static")
     errors.install(app)
     app.include_router(api.router)
