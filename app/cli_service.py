@@ -140,13 +140,14 @@ def _read_password(from_stdin: bool) -> str:
 
 @_service
 def _user_create(args: argparse.Namespace) -> int:
-    from app.db.engine import session_factory, session_scope
+    from app.db.engine import begin_write, session_factory, session_scope
     from app.services import users
 
     engine = _engine(_settings())
     _require_schema(engine)  # before the password is typed, not after
     password = _read_password(args.password_stdin)
     with session_scope(session_factory(engine)) as session:
+        begin_write(session)  # a running server's writers may hold the lock: wait for it, do not fail
         users.create_user(session=session, name=args.name, role=args.role, password=password, actor=ACTOR)
     print(f"created the {args.role} {args.name}")
     return 0
@@ -154,12 +155,13 @@ def _user_create(args: argparse.Namespace) -> int:
 
 @_service
 def _token_create(args: argparse.Namespace) -> int:
-    from app.db.engine import session_factory, session_scope
+    from app.db.engine import begin_write, session_factory, session_scope
     from app.services import users
 
     engine = _engine(_settings())
     _require_schema(engine)
     with session_scope(session_factory(engine)) as session:
+        begin_write(session)
         _, plain = users.create_token(session=session, name=args.name, role=args.role, created_by=None,
                                       actor=ACTOR)
     print(plain)  # alone on stdout, for scripts; only its hash is stored
@@ -211,6 +213,7 @@ def _serve(args: argparse.Namespace) -> int:
     from app.db.engine import session_factory
     from app.db.migrate import upgrade
     from app.services.demo import seed_demo
+    from app.storage import sweep_tmp
     from app.web.app import create_app
 
     settings = _settings(**({"demo": True} if args.demo else {}))
@@ -221,6 +224,9 @@ def _serve(args: argparse.Namespace) -> int:
     _log_to_stderr()
     engine = _engine(settings)
     upgrade(engine)
+    if swept := sweep_tmp(settings):
+        logging.getLogger("app.serve").info("removed %d unfinished upload(s) from %s", swept,
+                                            settings.tmp_dir)
     if settings.demo:
         login = seed_demo(settings=settings, factory=session_factory(engine))
         if login is not None and login.password is not None:

@@ -7,6 +7,7 @@ import hashlib
 import os
 import re
 import tempfile
+import time
 import unicodedata
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -80,3 +81,22 @@ def safe_filename(name: str | None, fallback: str = "upload.bin") -> str:
     text = text.replace("\\", "/").rsplit("/", 1)[-1]
     text = _UNSAFE.sub("_", text).strip(" .")
     return text[:200] or fallback
+
+
+def sweep_tmp(settings: Settings, older_than_s: float = 3600.0) -> int:
+    """Remove uploads left in ``tmp/`` by a process that died mid-upload; returns how many went.
+
+    Only files older than ``older_than_s``: a running server may be writing the newer ones.
+    """
+    if not settings.tmp_dir.is_dir():
+        return 0
+    cutoff = time.time() - older_than_s
+    removed = 0
+    for path in settings.tmp_dir.glob("upload-*"):
+        try:
+            if path.is_file() and path.stat().st_mtime < cutoff:
+                path.unlink()
+                removed += 1
+        except FileNotFoundError:
+            continue  # finished or removed meanwhile
+    return removed
