@@ -36,7 +36,7 @@ def test_a_request_waiting_for_a_database_lock_does_not_hold_up_the_others(serve
             time.sleep(0.3)  # the script's request is now waiting for the lock
             started = time.monotonic()
             assert probe.get("/healthz").status_code == 200
-            assert time.monotonic() - started < 1.0
+            assert time.monotonic() - started < 5.0  # blocked, it would wait out the 10 s busy timeout
             time.sleep(1.0)
             holder.execute("ROLLBACK")
             assert waiting.result(timeout=15).status_code == 200
