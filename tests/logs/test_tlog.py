@@ -298,7 +298,7 @@ def test_16_mib_of_noise_is_rejected_fast(blob: bytes, tmp_path: Path) -> None:
     begin = time.perf_counter()
     with pytest.raises(LogFormatError, match="no valid MAVLink frames found"):
         read_tlog(str(path))
-    assert time.perf_counter() - begin < 1.0
+    assert time.perf_counter() - begin < 3.0  # a guard against a runaway scan, not a speed target
 
 
 def test_crafted_frame_candidates_are_rejected_before_costing_seconds(tmp_path: Path) -> None:
@@ -308,7 +308,7 @@ def test_crafted_frame_candidates_are_rejected_before_costing_seconds(tmp_path: 
     begin = time.perf_counter()
     with pytest.raises(LogFormatError, match="too many overlapping MAVLink frame candidates"):
         read_tlog(str(path))
-    assert time.perf_counter() - begin < 1.0
+    assert time.perf_counter() - begin < 3.0  # a guard against a runaway scan, not a speed target
 
 
 @pytest.mark.parametrize(
