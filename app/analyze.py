@@ -69,9 +69,9 @@ def _number(value: float, what: str) -> float:
     return round(number, 6)
 
 
-def engine_dict(config: AnalysisConfig) -> dict[str, Any]:
+def engine_dict(config: AnalysisConfig, version: str = ENGINE_VERSION) -> dict[str, Any]:
     sdp = config.sdp
-    return {"version": ENGINE_VERSION, "mode": config.mode, "lag": sdp.lag,
+    return {"version": version, "mode": config.mode, "lag": sdp.lag,
             "delta_deg": float(sdp.delta_deg), "arms": sdp.arms, "image_px": sdp.image_px}
 
 

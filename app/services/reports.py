@@ -3,6 +3,7 @@ engine and the baseline it was scored with."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -10,6 +11,8 @@ from sqlalchemy.orm import Session
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.pipeline import AnalysisConfig
+from app.analysis.sdp import SdpParams
+from app.analyze import engine_dict
 from app.config import Settings
 from app.db.models import Analysis, Baseline
 from app.errors import NotFoundError
@@ -18,14 +21,13 @@ from app.services.history import FlightEntry
 
 
 def engine_document(analysis: Analysis) -> dict[str, Any]:
+    """``analyze --json``'s engine block from the parameters stored with the analysis (the defaults
+    for one that was not scored)."""
     params = analysis.params or {}
     default = AnalysisConfig()
-    sdp = params.get("sdp", {})
-    return {"version": analysis.engine_version or ENGINE_VERSION, "mode": params.get("mode", default.mode),
-            "lag": int(sdp.get("lag", default.sdp.lag)),
-            "delta_deg": float(sdp.get("delta_deg", default.sdp.delta_deg)),
-            "arms": int(sdp.get("arms", default.sdp.arms)),
-            "image_px": int(sdp.get("image_px", default.sdp.image_px))}
+    config = replace(default, mode=params.get("mode", default.mode),
+                     sdp=SdpParams(**params["sdp"]) if "sdp" in params else default.sdp)
+    return engine_dict(config, analysis.engine_version or ENGINE_VERSION)
 
 
 def baseline_document(baseline: Baseline | None) -> dict[str, Any] | None:

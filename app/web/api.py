@@ -8,18 +8,15 @@ writing one once another connection (a worker) has committed.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Coroutine
 from functools import partial
 from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, Request, Response, UploadFile
 from fastapi.responses import FileResponse
-from fastapi.routing import APIRoute
 
-from app.config import Settings
 from app.db.engine import begin_write
 from app.db.models import Baseline
-from app.errors import NotFoundError, UploadTooLargeError
+from app.errors import NotFoundError
 from app.services import airframes, baselines, history, ingest, removal, reports, users
 from app.services.history import AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES, blob_path
@@ -46,9 +43,6 @@ from app.web.schemas import (
     UserOut,
 )
 
-# multipart framing around the file (part headers, the airframe and csrf fields) on top of its bytes
-MULTIPART_SLACK_BYTES = 64 * 1024
-
 
 def _problem(description: str) -> dict[str, Any]:
     return {"model": Problem, "description": description}
@@ -58,27 +52,6 @@ router = APIRouter(prefix="/api/v1", tags=["api"], responses={
     401: _problem("no valid credentials"), 403: _problem("the caller's role may not do this"),
     422: _problem("a field is missing or has the wrong type")})
 NOT_FOUND: dict[int | str, dict[str, Any]] = {404: _problem("no such log or airframe")}
-
-
-class UploadLimitRoute(APIRoute):
-    """A route that refuses a body declared larger than the upload limit before reading any of it.
-
-    FastAPI reads a multipart body (into a temporary file) before dependencies or the route run, so
-    this has to happen first; ``ingest_upload`` counts the bytes again, for bodies sent chunked.
-    """
-
-    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
-        handler = super().get_route_handler()
-
-        async def limited(request: Request) -> Response:
-            settings: Settings = request.app.state.settings
-            declared = request.headers.get("content-length", "")
-            if declared.isdigit() and int(declared) > settings.max_upload_bytes + MULTIPART_SLACK_BYTES:
-                raise UploadTooLargeError(
-                    f"the upload is larger than the limit of {settings.max_upload_bytes} bytes")
-            return await handler(request)
-
-        return limited
 
 
 # -- shaping -------------------------------------------------------------------------------------------
@@ -137,7 +110,7 @@ def upload_log(request: Request, response: Response, session: SessionDep, settin
 
 
 router.add_api_route(
-    "/logs", upload_log, methods=["POST"], status_code=202, route_class_override=UploadLimitRoute,
+    "/logs", upload_log, methods=["POST"], status_code=202,
     summary="Upload a flight log",
     responses={200: {"model": LogRef, "description": "the same bytes were uploaded before"},
                400: _problem("not a flight log, empty, or a bad airframe name; nothing is stored"),
