@@ -197,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     inspect = commands.add_parser("inspect", help="show what is in a log (no database needed)")
-    inspect.add_argument("log", metavar="LOG", help="a .bin, .log, .tlog or .ulg file")
+    inspect.add_argument("log", metavar="LOG", help="a .bin, .log, .tlog, .ulg or IMU .csv file")
     inspect.add_argument("--json", action="store_true", help="print the JSON document of DESIGN.md")
     inspect.set_defaults(run=_inspect)
     _add_analyze(commands)

@@ -1,4 +1,4 @@
-"""Flight logs -> FlightLog. ``read_log`` picks the reader by the file's magic bytes, never its name.
+"""Flight logs -> FlightLog. ``read_log`` picks the reader by the file's first bytes, never its name.
 
 No web or database imports here: this package turns bytes into typed series and nothing else.
 """
@@ -30,6 +30,10 @@ def read_log(path: str | Path) -> FlightLog:
         from app.logs.dataflash_text import read_dataflash_text
 
         return flight_log(read_dataflash_text(path), path, kind)
+    if kind == "imu-csv":
+        from app.logs.imu_csv import read_imu_csv
+
+        return read_imu_csv(path)
     if kind == "tlog":
         from app.logs.tlog import read_tlog
 

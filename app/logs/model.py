@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 Float32Array = npt.NDArray[np.float32]
-LogFormat = Literal["dataflash-bin", "dataflash-text", "tlog", "ulog"]
+LogFormat = Literal["dataflash-bin", "dataflash-text", "tlog", "ulog", "imu-csv"]
 
 
 def median_rate_hz(t_s: FloatArray) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import struct
 
 from app.errors import LogFormatError
+from app.logs.imu_csv import csv_header, imu_columns
 from app.logs.model import LogFormat
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -72,12 +73,16 @@ def sniff(path: str) -> LogFormat:
             raise LogFormatError(f"not a flight log: the file is {what}")
     if not head.strip(b"\0"):
         raise LogFormatError("not a flight log: the file holds only zero bytes")
+    header = csv_header(text)
+    if header is not None:
+        imu_columns(header)  # LogFormatError naming what the CSV lacks
+        return "imu-csv"
     try:
         head.decode("utf-8")
         looks = "text"
     except UnicodeDecodeError:
         looks = "binary data"
     raise LogFormatError(
-        f"not a flight log: {looks} that is neither DataFlash (.bin/.log), MAVLink telemetry (.tlog) "
-        "nor PX4 ULog (.ulg)"
+        f"not a flight log: {looks} that is neither DataFlash (.bin/.log), MAVLink telemetry (.tlog), "
+        "PX4 ULog (.ulg) nor an IMU CSV (.csv)"
     )

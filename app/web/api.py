@@ -97,7 +97,8 @@ def _history(hist: AirframeHistory) -> AirframeHistoryOut:
 
 def upload_log(request: Request, response: Response, session: SessionDep, settings: SettingsDep,
                principal: MaintainerDep,
-               file: Annotated[UploadFile, File(description="a DataFlash .bin/.log, .tlog or .ulg")],
+               file: Annotated[UploadFile, File(description="a DataFlash .bin/.log, .tlog, .ulg or "
+                                                            ".csv (IMU CSV)")],
                airframe: Annotated[str | None, Form(description="the airframe's name, for logs that "
                                                                 "name no board")] = None) -> LogRef:
     """Keep a log and queue its analysis: 202 for new bytes, 200 with the stored log for known ones."""
@@ -185,7 +186,8 @@ def set_baseline(airframe_id: int, body: BaselineIn, session: SessionDep, settin
     stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
                                     log_ids=body.log_ids, note=body.note, actor=principal.name)
     return BaselineOut.model_validate({**_baseline_event(stored).model_dump(),
-                                       "airframe_id": stored.airframe_id, "axes": stored.stats})
+                                       "airframe_id": stored.airframe_id, "axes": stored.stats,
+                                       "strength": stored.details.get("strength")})
 
 
 @router.patch("/airframes/{airframe_id}", responses={

@@ -642,7 +642,8 @@ def _not_logs(hover: Base) -> dict[str, tuple[bytes, str]]:
         "fmt header and garbage": (b"\xa3\x95\x80" + rng.randbytes(4000), "no DataFlash"),
         "png": (b"\x89PNG\r\n\x1a\n" + rng.randbytes(2000), "PNG"),
         "zip": (b"PK\x03\x04" + rng.randbytes(2000), "zip"),
-        "text": (b"time,accx,accy,accz\n0.0,0.1,0.2,9.8\n" * 50, "text"),
+        "text": (b"flight notes: props changed, motors checked\n" * 50, "text"),
+        "short imu csv": (b"time,accx,accy,accz\n0.0,0.1,0.2,9.8\n" * 50, "an IMU CSV with only"),
         "random": (rng.randbytes(1 << 20), "not a flight log"),
         "zeros": (bytes(10_000), "zero bytes"),
     }
@@ -650,7 +651,7 @@ def _not_logs(hover: Base) -> dict[str, tuple[bytes, str]]:
 
 @pytest.mark.parametrize(
     "case", ["empty", "one byte", "fmt of fmt only", "fmt definitions only", "fmt header and garbage",
-             "png", "zip", "text", "random", "zeros"],
+             "png", "zip", "text", "short imu csv", "random", "zeros"],
 )
 def test_not_a_log(hover: Base, tmp_path: Path, capfd: pytest.CaptureFixture[str], case: str) -> None:
     content, reason = _not_logs(hover)[case]
