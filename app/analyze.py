@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.pipeline import AnalysisConfig, Baseline, FlightResult, analyze_flight, build_baseline
+from app.analysis.rotors import SecondOpinion
 from app.errors import AnalysisError, LogFormatError
 from app.logs import read_log
 
@@ -84,7 +85,26 @@ def baseline_dict(baseline: Baseline) -> dict[str, Any]:
         }
         for axis, ref in baseline.axes.items()
     }
-    return {"files": [Path(f).name for f in baseline.files], "axes": axes}
+    return {"files": [Path(f).name for f in baseline.files], "axes": axes, "strength": baseline.strength()}
+
+
+def second_opinion_dict(second: SecondOpinion | None) -> dict[str, Any] | None:
+    if second is None:
+        return None
+    return {
+        "signals": [{"name": s.name, "value": None if s.value is None else _number(s.value, s.name),
+                     "baseline": None if s.baseline is None else _number(s.baseline, s.name),
+                     "says": s.says, "text": s.text} for s in second.signals],
+        "suspect_rotor": second.suspect_rotor,
+        "rotor_text": second.rotor_text,
+    }
+
+
+def suspect_rotor(result: FlightResult) -> int | None:
+    """The rotor to inspect first: named only when the flight is judged damaged."""
+    if result.second is None or result.verdict not in ("suspect", "fault"):
+        return None
+    return result.second.suspect_rotor
 
 
 def flight_dict(outcome: FlightOutcome) -> dict[str, Any]:
@@ -107,6 +127,10 @@ def flight_dict(outcome: FlightOutcome) -> dict[str, Any]:
         "hover_windows": [{"start_s": round(w.start_s, 3), "end_s": round(w.end_s, 3)} for w in windows],
         "axes": axes,
         "verdict": result.verdict if result is not None else "unknown",
+        "reason": outcome.reason,
+        "evidence": result.evidence.as_dict() if result is not None and result.evidence else None,
+        "second_opinion": second_opinion_dict(result.second) if result is not None else None,
+        "suspect_rotor": suspect_rotor(result) if result is not None else None,
     }
 
 
@@ -127,12 +151,16 @@ def format_text(report: dict[str, Any], reasons: Sequence[str]) -> str:
         f"baseline {', '.join(base['files'])} (mode {engine['mode']}, engine {engine['version']})",
         f"  thresholds  {thresholds}  (for the shortest hover scored; a longer hover gets a tighter one)",
     ]
+    if base["strength"]["advice"]:
+        lines.append(f"  note: {base['strength']['advice']}")
     width = max((len(f["file"]) for f in report["flights"]), default=0)
     for flight, reason in zip(report["flights"], reasons, strict=True):
         if flight["status"] == "ok":
             scores = "  ".join(f"{a} {s['similarity']:.3f}/{s['threshold']:.3f}"
                                for a, s in flight["axes"].items())
-            detail = f"{scores}  {reason}"
+            used = flight["evidence"]["used_s"]
+            rotor = f"  inspect motor {flight['suspect_rotor']} first" if flight["suspect_rotor"] else ""
+            detail = f"{scores}  ({used:.0f} s of steady flight){rotor}  {reason}"
         else:
             detail = f"{flight['status'].replace('_', ' ')}: {reason}"
         lines.append(f"{flight['verdict']:<8} {flight['file']:<{width}}  {detail}")

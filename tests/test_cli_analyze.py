@@ -22,7 +22,9 @@ GOOD = "propcut/good_prop_hover_2.BIN"
 CUT = "propcut/25_mm_cut_hover_1.BIN"
 NO_HOVER = "parser/erlebrain_APM_22.BIN"  # flies in STABILIZE only
 AXES = {"x", "y", "z"}
-FLIGHT_KEYS = {"file", "status", "error", "hover_windows", "axes", "verdict"}
+FLIGHT_KEYS = {"file", "status", "error", "hover_windows", "axes", "verdict", "reason", "evidence",
+               "second_opinion", "suspect_rotor"}
+SIGNALS = ["motor_outputs", "vibe", "accel_level"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -52,7 +54,10 @@ def test_json_document_has_the_contract_shape(photo: Path, tmp_path: Path) -> No
     assert isinstance(engine["delta_deg"], float) and isinstance(engine["image_px"], int)
 
     base = report["baseline"]
-    assert set(base) == {"files", "axes"} and base["files"] == ["good_prop_hover_1.BIN"]
+    assert set(base) == {"files", "axes", "strength"} and base["files"] == ["good_prop_hover_1.BIN"]
+    strength = base["strength"]
+    assert strength["flights"] == 1 and strength["thin"] is True and "add two more" in strength["advice"]
+    assert strength["between_flight_measured"] is None and set(strength["between_flight_std"]) == AXES
     assert set(base["axes"]) == AXES
     for stats in base["axes"].values():
         assert set(stats) == {"healthy_mean", "healthy_std", "threshold"}
@@ -74,12 +79,28 @@ def test_json_document_has_the_contract_shape(photo: Path, tmp_path: Path) -> No
             assert _is_number(score["similarity"]) and 0.0 <= score["similarity"] <= 1.0
             assert _is_number(score["threshold"])
             assert score["verdict"] in {"healthy", "suspect", "fault"}
+        evidence = flight["evidence"]
+        assert set(evidence) == {"steady_s", "windows", "segments", "used_s", "needed_s"}
+        assert evidence["used_s"] >= evidence["needed_s"] == pytest.approx(16.0, abs=0.2)
+        assert evidence["windows"] == 1
+        second = flight["second_opinion"]
+        assert [s["name"] for s in second["signals"]] == SIGNALS
+        for signal in second["signals"]:
+            assert signal["says"] in {"damage", "healthy", "no_data"} and signal["text"]
+        assert "second opinion" in flight["reason"]
+    cut = report["flights"][1]
+    motors = cut["second_opinion"]["signals"][0]
+    assert motors["says"] == "damage" and cut["second_opinion"]["suspect_rotor"] == 1
+    assert cut["suspect_rotor"] == (1 if cut["verdict"] in {"suspect", "fault"} else None)
     unreadable, no_hover = report["flights"][2:]
     assert unreadable == {
         "file": "photo.bin", "status": "unreadable", "error": "not a flight log: the file is a PNG image",
         "hover_windows": [], "axes": {}, "verdict": "unknown",
+        "reason": "not a flight log: the file is a PNG image",
+        "evidence": None, "second_opinion": None, "suspect_rotor": None,
     }
     assert no_hover["error"] is None and no_hover["axes"] == {} and no_hover["verdict"] == "unknown"
+    assert no_hover["reason"].startswith("no steady flight found")
 
 
 def test_text_report_has_one_line_per_flight(photo: Path) -> None:

@@ -3,14 +3,20 @@
 A similarity means nothing on its own (its scale moves with image size, dot size and window length,
 DESIGN.md "Decisions"), so the baseline keeps many healthy segments and measures how alike healthy
 data is when rendered exactly as a scored flight will be. One short segment at 25 Hz holds too few dots
-for a stable pattern, so patterns are drawn from groups of consecutive segments (their mean grey), and
-the spread comes from holding out each contiguous group of the baseline in turn and scoring it against
-a reference built from the rest.
+for a stable pattern, so patterns are drawn from groups of segments (their mean grey), and the spread
+within flights comes from holding out each contiguous group of the baseline in turn and scoring it
+against a reference built from the rest.
+
+Healthy flights of one airframe differ from each other more than the stretches of one flight do (wind,
+payload, battery, the regime the steady stretches were flown in). That between-flight spread is measured
+by holding out each baseline flight against a reference of the others, and pooled with a prior
+(``app/analysis/prior.py``) that stands in for it entirely when the baseline is a single flight.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,9 +100,12 @@ class AxisBaseline:
     value_range: Range
     group_size: int  # segments per scored group
     healthy: tuple[float, ...]  # each held-out contiguous group against a reference of the rest
-    between_std: float  # flight-to-flight spread that no single flight shows
+    between_std: float  # flight-to-flight spread that no single flight shows: prior and measured, pooled
     k_fault: float
     k_suspect: float
+    between_prior: float = 0.0
+    between_measured: float | None = None  # leave-one-flight-out, with two or more baseline flights
+    flights: int = 1
 
     @property
     def healthy_mean(self) -> float:
@@ -127,17 +136,54 @@ class AxisBaseline:
         return [float(v) for v in similarities(pattern(sums, self.group_size), self.reference)]
 
 
+def pooled_between(prior: float, measured: float | None, held_out: int, prior_weight: float) -> float:
+    """The between-flight spread: the one measured on ``held_out`` flights (one degree of freedom fewer,
+    at least one) pooled with the prior, which counts as ``prior_weight`` degrees of freedom."""
+    if measured is None or held_out < 1:
+        return prior
+    dof = max(held_out - 1, 1)
+    return math.sqrt((prior_weight * prior**2 + dof * measured**2) / (prior_weight + dof))
+
+
+def _leave_flight_out(grey: F64, flights: Sequence[int], group_size: int, healthy_mean: float,
+                      within_std: float) -> tuple[float | None, int]:
+    """Between-flight std from each baseline flight scored against a reference of the others: its
+    median's distance to the healthy mean, less what the flight's own group spread explains."""
+    total, count = grey.sum(axis=0), grey.shape[0]
+    excess: list[float] = []
+    start = 0
+    for size in flights:
+        own = grey[start : start + size]
+        start += size
+        if size < group_size or count - size < group_size:
+            continue
+        reference = pattern(total - own.sum(axis=0), count - size)
+        sums = sliding_sums(own, group_size)
+        sums = sums[:: max(1, math.ceil(len(sums) / MAX_GROUPS))]
+        median = float(np.median(similarities(pattern(sums, group_size), reference)))
+        within = MEDIAN_SPREAD * within_std / math.sqrt(size / group_size)
+        excess.append((healthy_mean - median) ** 2 - within**2)
+    if not excess:
+        return None, 0
+    return math.sqrt(max(float(np.mean(excess)), 0.0)), len(excess)
+
+
 def build_axis(
     segments: F64,
     params: SdpParams,
     value_range: Range,
     *,
     group_size: int,
-    between_std: float,
+    between_ratio: float,
     k_fault: float,
     k_suspect: float,
+    flights: Sequence[int] | None = None,
+    prior_weight: float = 2.0,
 ) -> AxisBaseline:
-    """Reference and held-out spread; at least two groups' worth of segments are needed."""
+    """Reference, held-out spread and between-flight spread; at least two groups' worth of segments are
+    needed. ``flights`` gives each baseline flight's number of segments, in order (one flight when None);
+    the prior for the between-flight spread is ``between_ratio`` times the within-flight group std (a
+    ratio carries over between image sizes and sample rates, where similarities have other scales)."""
     count = segments.shape[0]
     if group_size < 1 or count < 2 * group_size:
         raise AnalysisError(
@@ -152,5 +198,12 @@ def build_axis(
     mine = pattern(held, group_size)
     healthy = tuple(similarities(mine, rest).tolist())
     reference_grey = np.round(total / count).astype(np.uint8)
+    sizes = list(flights) if flights is not None else [count]
+    within = max(float(np.std(healthy, ddof=1)), MIN_STD)
+    measured, held_out = (_leave_flight_out(grey, sizes, group_size, float(np.mean(healthy)), within)
+                          if len(sizes) > 1 else (None, 0))
+    prior = between_ratio * within
+    pooled = pooled_between(prior, measured, held_out, prior_weight)
     return AxisBaseline(binary_matrix(reference_grey), reference_grey, value_range, group_size,
-                        healthy, between_std, k_fault, k_suspect)
+                        healthy, pooled, k_fault, k_suspect, between_prior=prior,
+                        between_measured=measured, flights=len(sizes))

@@ -2,12 +2,17 @@
 
 Every rule is evaluated on one 10 Hz grid. A rule whose signal the log lacks is not applied, and the
 window's reason says so, so that a log without modes or position still yields windows from what it has.
+A log without throttle falls back on the accelerometer: the thrust is steady when the magnitude of the
+specific force is; and one with nothing but an accelerometer (an IMU CSV) takes "rotors running" from
+the vibration the rotors put into it.
+Each rule's share of the rejected time is kept (``HoverReport``): it is how a flight's ``unknown`` is
+explained and how the rules were reviewed (docs/method.md).
 """
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -30,7 +35,7 @@ STATIONARY_MODES = frozenset({"AUTO", "AUTO_MISSION", "GUIDED_NOGPS"})
 
 @dataclass(frozen=True)
 class HoverConfig:
-    min_duration_s: float = 10.0
+    min_duration_s: float = 4.0  # two 2 s segments: a flight's evidence is pooled over its stretches
     settle_after_mode_change_s: float = 2.0
     max_vertical_speed_mps: float = 0.5
     max_horizontal_speed_mps: float = 1.0
@@ -41,6 +46,11 @@ class HoverConfig:
     min_throttle: float = 0.1
     max_throttle_std: float = 0.05
     throttle_window_s: float = 2.0
+    # accelerometer-only fallback: rotors running when the 1 s vibration is this share of the flight's
+    # typical level (and above the motors-off floor)
+    min_vibration_share: float = 0.3
+    min_vibration_mps2: float = 0.2
+    max_thrust_change_mps2: float = 0.5  # 1 s mean |specific force| from its 10 s median
 
 
 @dataclass(frozen=True)
@@ -74,17 +84,38 @@ def _rolling_std(x: F64, width: int) -> F64:
     return std
 
 
+@dataclass(frozen=True)
+class HoverReport:
+    """The windows, and where the rest of the log went: seconds each rule removed from what the rules
+    before it had left (in the order applied), and the steady seconds in stretches too short to use."""
+
+    windows: list[HoverWindow]
+    rejected_s: dict[str, float] = field(default_factory=dict)
+    too_short_s: float = 0.0
+    log_s: float = 0.0
+
+    @property
+    def steady_s(self) -> float:
+        return sum(w.duration_s for w in self.windows)
+
+    def main_obstacle(self) -> str | None:
+        """The rule that removed the most time."""
+        return max(self.rejected_s, key=lambda k: self.rejected_s[k]) if self.rejected_s else None
+
+
 class _Rules:
     def __init__(self, grid: F64) -> None:
         self.grid = grid
         self.ok: Mask = np.ones(grid.size, dtype=np.bool_)
         self.applied: list[str] = []
         self.missing: list[str] = []
+        self.rejected_s: dict[str, float] = {}
 
     def apply(self, name: str, mask: Mask | None, why_missing: str) -> None:
         if mask is None:
             self.missing.append(why_missing)
         else:
+            self.rejected_s[name] = self.rejected_s.get(name, 0.0) + float(np.sum(self.ok & ~mask)) / GRID_HZ
             self.ok &= mask
             self.applied.append(name)
 
@@ -159,10 +190,55 @@ def _tilt_from_trim(log: FlightLog, grid: F64, cfg: HoverConfig) -> tuple[F64, F
     return from_trim, trim
 
 
+def _accel_grid(log: FlightLog, grid: F64) -> tuple[F64, F64, F64] | None:
+    """Over the second around each grid point, of the best stream: the magnitude of the mean specific
+    force, the std of its magnitude (the vibration the rotors put into it) and the sample count, (n,)
+    each; NaN without samples."""
+    stream = log.best_accel()
+    if stream is None or len(stream) < 2:
+        return None
+    a = stream.accel_mps2.astype(np.float64)
+    lo, hi = np.searchsorted(stream.t_s, grid - 0.5), np.searchsorted(stream.t_s, grid + 0.5)
+    n = (hi - lo).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sums = np.concatenate([np.zeros((1, 3)), np.cumsum(a, axis=0)])
+        force = np.linalg.norm((sums[hi] - sums[lo]) / n[:, None], axis=1)
+        magnitude = np.linalg.norm(a, axis=1)
+        s1 = np.concatenate([[0.0], np.cumsum(magnitude)])
+        s2 = np.concatenate([[0.0], np.cumsum(magnitude**2)])
+        mean = (s1[hi] - s1[lo]) / n
+        vibration = np.sqrt(np.maximum((s2[hi] - s2[lo]) / n - mean**2, 0.0))
+    few = n < 4
+    force[few], vibration[few] = np.nan, np.nan
+    return force, vibration, n
+
+
+def _running(vibration: F64, cfg: HoverConfig) -> Mask:
+    typical = float(np.nanmedian(vibration)) if np.isfinite(vibration).any() else 0.0
+    floor = max(cfg.min_vibration_mps2, cfg.min_vibration_share * typical)
+    return np.nan_to_num(vibration, nan=0.0) > floor
+
+
+def _steady_thrust(force: F64, vibration: F64, samples: F64, cfg: HoverConfig) -> Mask:
+    """A multirotor's specific force lies along its thrust, so it shows no tilt; its magnitude is
+    thrust over mass and moves with vertical acceleration and with every manoeuvre's thrust change.
+    The limit widens to three times the noise of a 1 s mean where the vibration is strong."""
+    width = int(cfg.trim_window_s * GRID_HZ)
+    trim = _rolling_median(force, width, int(GRID_HZ * TRIM_STEP_S))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        limit = np.maximum(cfg.max_thrust_change_mps2, 3.0 * vibration / np.sqrt(samples))
+    return np.nan_to_num(np.abs(force - trim), nan=np.inf) < np.nan_to_num(limit, nan=0.0)
+
+
 def hover_windows(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> list[HoverWindow]:
     """Maximal stretches of at least ``cfg.min_duration_s`` where every applicable rule holds."""
+    return hover_report(log, cfg).windows
+
+
+def hover_report(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> HoverReport:
+    """``hover_windows`` with the time each rule removed."""
     if log.duration_s <= 0 or not log.accel:
-        return []
+        return HoverReport([], log_s=max(log.duration_s, 0.0))
     grid = np.arange(0.0, log.duration_s, 1.0 / GRID_HZ)
     rules = _Rules(grid)
     rules.apply("altitude-holding mode", _mode_mask(log, grid, cfg), "no flight modes")
@@ -177,6 +253,13 @@ def hover_windows(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> list[Hove
                 "no vertical speed")
     rules.apply(f"horizontal speed < {cfg.max_horizontal_speed_mps:g} m/s",
                 _below(horizontal, cfg.max_horizontal_speed_mps), "no horizontal speed")
+    accel = _accel_grid(log, grid) if throttle is None else None
+    if throttle is None and alt is None and log.armed is None:
+        rules.apply("rotors running (accelerometer vibration)", None if accel is None else
+                    _running(accel[1], cfg), "no accelerometer vibration")
+    if throttle is None:
+        rules.apply(f"thrust steady within {cfg.max_thrust_change_mps2:g} m/s^2 (accelerometer)",
+                    None if accel is None else _steady_thrust(*accel, cfg), "no accelerometer")
     tilt = _tilt_from_trim(log, grid, cfg)
     rules.apply(f"tilt within {cfg.max_tilt_deg:g} deg of trim",
                 None if tilt is None else _below(tilt[0], cfg.max_tilt_deg), "no attitude")
@@ -189,16 +272,21 @@ def hover_windows(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> list[Hove
     reason = "; ".join(rules.applied)
     if rules.missing:
         reason += "; not checked: " + ", ".join(dict.fromkeys(rules.missing))
-    return [HoverWindow(s, e, reason) for s, e in _runs(grid, rules.ok, cfg.min_duration_s)]
+    runs, too_short = _runs(grid, rules.ok, cfg.min_duration_s)
+    return HoverReport([HoverWindow(s, e, reason) for s, e in runs], rules.rejected_s, too_short,
+                       float(log.duration_s))
 
 
-def _runs(grid: F64, ok: Mask, min_duration_s: float) -> list[tuple[float, float]]:
+def _runs(grid: F64, ok: Mask, min_duration_s: float) -> tuple[list[tuple[float, float]], float]:
+    """The stretches of at least ``min_duration_s``, and the seconds in shorter ones."""
     edges = np.diff(np.concatenate([[0], ok.astype(np.int8), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     step = 1.0 / GRID_HZ
-    out = []
+    out, short = [], 0.0
     for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
         t0, t1 = float(grid[s]), float(grid[e - 1]) + step
         if t1 - t0 >= min_duration_s:
             out.append((round(t0, 3), round(t1, 3)))
-    return out
+        else:
+            short += t1 - t0
+    return out, short

@@ -12,7 +12,10 @@ import numpy.typing as npt
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.baseline import AxisBaseline, Range, build_axis, greys, pattern, robust_range
-from app.analysis.hover import HoverConfig, HoverWindow, hover_windows
+from app.analysis.evidence import MIN_RATE_HZ, Evidence, unknown_reason
+from app.analysis.hover import HoverConfig, HoverWindow, hover_report, hover_windows
+from app.analysis.prior import BETWEEN_FLIGHT_PRIOR
+from app.analysis.rotors import RotorSummary, SecondOpinion, combine, motor_count, second_opinion, summarize
 from app.analysis.sdp import SdpParams
 from app.analysis.segments import AXES, Segments, cut_segments, segment_length
 from app.analysis.verdict import AxisScore, FlightVerdict, flight_verdict
@@ -29,10 +32,12 @@ class AnalysisConfig:
 
     mode: Mode = "baseline"
     segment_s: float = 2.0
-    group_s: float = 16.0  # consecutive segments drawn as one pattern
+    group_s: float = 16.0  # segments drawn as one pattern, from any of a flight's steady stretches
     sdp: SdpParams = field(default_factory=lambda: SdpParams(image_px=20))
     hover: HoverConfig = field(default_factory=HoverConfig)
-    between_flight_std: float = 0.03
+    between_prior: tuple[float, float, float] = BETWEEN_FLIGHT_PRIOR  # x, y, z: times the within std
+    prior_weight: float = 2.0  # the prior counts as this many degrees of freedom of a measured spread
+    thin_below_flights: int = 3  # a baseline of fewer flights can call a flight suspect, never fault
     k_fault: float = 3.0
     k_suspect: float = 2.0
     # Image size follows the dots one group draws, so every pixel gets about this many: 20 px for 16 s at
@@ -52,10 +57,38 @@ class Baseline:
     segment_samples: int
     config: AnalysisConfig
     axes: dict[str, AxisBaseline]
+    flight_segments: tuple[int, ...] = ()  # each baseline flight's hover segments, in ``files`` order
+    rotors: RotorSummary | None = None  # motor balance, VIBE and accel level of the healthy flights
 
     @property
     def group_size(self) -> int:
         return next(iter(self.axes.values())).group_size
+
+    @property
+    def flights(self) -> int:
+        """Baseline flights that gave hover segments."""
+        return sum(1 for n in self.flight_segments if n > 0) or 1
+
+    @property
+    def thin(self) -> bool:
+        return self.flights < self.config.thin_below_flights
+
+    def strength(self) -> dict[str, Any]:
+        """How far the baseline can be trusted, and what would make it stronger."""
+        more = self.config.thin_below_flights - self.flights
+        words = {1: "one more healthy flight", 2: "two more healthy flights"}.get(
+            more, f"{more} more healthy flights")
+        measured = {a: b.between_measured for a, b in self.axes.items()}
+        return {
+            "flights": self.flights,
+            "thin": self.thin,
+            "between_flight_std": {a: round(b.between_std, 4) for a, b in self.axes.items()},
+            "between_flight_measured": None if all(v is None for v in measured.values()) else
+            {a: None if v is None else round(v, 4) for a, v in measured.items()},
+            "advice": (f"the baseline is {self.flights} flight{'s' if self.flights > 1 else ''}: it can "
+                       f"raise a suspicion but not confirm a fault; add {words} of this airframe to it"
+                       if self.thin else None),
+        }
 
 
 @dataclass(frozen=True)
@@ -67,6 +100,8 @@ class FlightResult:
     axes: dict[str, AxisScore]
     binaries: dict[str, U8]  # the snowflake of all this flight's hover segments, per axis
     stream: str | None
+    evidence: Evidence | None = None
+    second: SecondOpinion | None = None
 
 
 def _stream_like(log: FlightLog, source: str | None) -> AccelStream | None:
@@ -91,19 +126,24 @@ def _sized(cfg: AnalysisConfig, samples: int, group: int) -> AnalysisConfig:
 def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()) -> Baseline:
     """A baseline from healthy flights; AnalysisError when they hold too little hover."""
     parts: list[Segments] = []
+    summaries: list[RotorSummary] = []
+    sizes: list[int] = []
     source: str | None = None
     samples = 0
     for log in logs:
         windows = hover_windows(log, cfg.hover)
         stream = _stream_like(log, source)
-        if stream is None or not windows:
+        if stream is None or not windows or stream.rate_hz < MIN_RATE_HZ:
+            sizes.append(0)
             continue
         if not samples:
             samples = segment_length(stream, cfg.segment_s)
         segs = cut_segments(stream, windows, samples)
+        sizes.append(len(segs))
         if len(segs):
             source = source or segs.source
             parts.append(segs)
+            summaries.append(summarize(log, windows, stream))
     if not parts:
         raise AnalysisError("the baseline flights have no hover segment of "
                             f"{cfg.segment_s:g} s (hover windows need {cfg.hover.min_duration_s:g} s)")
@@ -116,29 +156,32 @@ def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()
         raise AnalysisError(f"the baseline flights hold {count * seconds:.0f} s of hover segments; "
                             f"a baseline needs 2 groups of {group * seconds:.0f} s")
     axes = {}
-    for axis in AXES:
+    for axis, prior in zip(AXES, cfg.between_prior, strict=True):
         data = np.concatenate([p.axes[axis] for p in parts])
         value_range = robust_range(data) if cfg.mode == "baseline" else Range()
-        axes[axis] = build_axis(data, cfg.sdp, value_range, group_size=group,
-                                between_std=cfg.between_flight_std, k_fault=cfg.k_fault,
-                                k_suspect=cfg.k_suspect)
-    return Baseline(tuple(log.path for log in logs), parts[0].source, rate, samples, cfg, axes)
+        axes[axis] = build_axis(data, cfg.sdp, value_range, group_size=group, between_ratio=prior,
+                                k_fault=cfg.k_fault, k_suspect=cfg.k_suspect,
+                                flights=[len(p) for p in parts], prior_weight=cfg.prior_weight)
+    return Baseline(tuple(log.path for log in logs), parts[0].source, rate, samples, cfg, axes, tuple(sizes),
+                    combine(summaries))
 
 
 def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
-    """Score every run of consecutive hover segments against the baseline, per axis, then the flight."""
+    """Score the flight's hover segments, from all its steady stretches together, against the baseline,
+    per axis, then the flight."""
     cfg = baseline.config
-    windows = hover_windows(log, cfg.hover)
+    report = hover_report(log, cfg.hover)
+    windows = report.windows
     stream = _stream_like(log, baseline.source)
-    if stream is None or not windows:
-        return FlightResult(log.path, windows, "unknown", "no hover window", {}, {}, None)
+    rate = stream.rate_hz if stream is not None else None
+    if stream is None or rate is None or rate < MIN_RATE_HZ or not windows:
+        return FlightResult(log.path, windows, "unknown", unknown_reason(report, rate, None), {}, {}, None)
     segs = cut_segments(stream, windows, baseline.segment_samples)
     group = baseline.group_size
-    if len(segs) < group:
-        seconds = baseline.segment_samples / baseline.rate_hz
-        why = (f"{len(segs)} hover segment(s) of {seconds:.1f} s; a score needs {group} in a row "
-               f"({cfg.group_s:g} s of steady hover)")
-        return FlightResult(log.path, windows, "unknown", why, {}, {}, None)
+    evidence = Evidence(report.steady_s, len(windows), len(segs), baseline.segment_samples / rate, group)
+    if not evidence.enough:
+        return FlightResult(log.path, windows, "unknown", unknown_reason(report, rate, evidence), {}, {},
+                            None, evidence)
     groups = len(segs) / group  # independent groups; the sliding ones overlap
 
     def score(axis: str) -> tuple[AxisScore, U8]:
@@ -153,8 +196,26 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
         scored = dict(zip(AXES, pool.map(score, AXES), strict=True))
     scores = {axis: s for axis, (s, _) in scored.items()}
     binaries = {axis: b for axis, (_, b) in scored.items()}
-    verdict, reason = flight_verdict(scores)
+    verdict, reason = flight_verdict(scores, thin=baseline.thin)
+    second = second_opinion(summarize(log, windows, stream), baseline.rotors, motor_count(log))
     stream_text = f"{segs.source}[{segs.instance}] at {segs.rate_hz:.0f} Hz"
     if segs.source != baseline.source:
         reason += f"; scored on {segs.source}, the baseline was built on {baseline.source}"
-    return FlightResult(log.path, windows, verdict, reason, scores, binaries, stream_text)
+    reason += "; " + agreement(verdict, second)
+    return FlightResult(log.path, windows, verdict, reason, scores, binaries, stream_text, evidence, second)
+
+
+def agreement(verdict: FlightVerdict, second: SecondOpinion) -> str:
+    """Which of the other signals agree with the snowflake verdict: they are shown, never obeyed."""
+    damaged = verdict in ("suspect", "fault")
+    said = [s for s in second.signals if s.says != "no_data"]
+    if not said:
+        return "no other signal in the log to compare with"
+    agree = [_SIGNAL_WORDS[s.name] for s in said if (s.says == "damage") == damaged]
+    differ = [_SIGNAL_WORDS[s.name] for s in said if (s.says == "damage") != damaged]
+    parts = ([f"agreeing: {', '.join(agree)}"] if agree else []) + (
+        [f"disagreeing: {', '.join(differ)}"] if differ else [])
+    return "second opinion " + "; ".join(parts)
+
+
+_SIGNAL_WORDS = {"motor_outputs": "motor outputs", "vibe": "VIBE", "accel_level": "accel level"}

@@ -15,6 +15,7 @@ from app.analysis import ENGINE_VERSION
 from app.analysis.baseline import AxisBaseline, Range
 from app.analysis.hover import HoverConfig
 from app.analysis.pipeline import AnalysisConfig, Baseline
+from app.analysis.rotors import RotorSummary
 from app.analysis.sdp import SdpParams
 from app.errors import AnalysisError
 
@@ -29,6 +30,9 @@ def _axis_dict(axis: AxisBaseline) -> dict[str, Any]:
         "between_std": axis.between_std,
         "k_fault": axis.k_fault,
         "k_suspect": axis.k_suspect,
+        "between_prior": axis.between_prior,
+        "between_measured": axis.between_measured,
+        "flights": axis.flights,
     }
 
 
@@ -40,6 +44,8 @@ def baseline_to_dict(baseline: Baseline) -> dict[str, Any]:
         "rate_hz": baseline.rate_hz,
         "segment_samples": baseline.segment_samples,
         "config": asdict(baseline.config),
+        "flight_segments": list(baseline.flight_segments),
+        "rotors": None if baseline.rotors is None else baseline.rotors.to_dict(),
         "axes": {name: _axis_dict(axis) for name, axis in baseline.axes.items()},
     }
 
@@ -55,6 +61,9 @@ def _axis(data: dict[str, Any]) -> AxisBaseline:
         between_std=float(data["between_std"]),
         k_fault=float(data["k_fault"]),
         k_suspect=float(data["k_suspect"]),
+        between_prior=float(data["between_prior"]),
+        between_measured=None if data["between_measured"] is None else float(data["between_measured"]),
+        flights=int(data["flights"]),
     )
 
 
@@ -66,6 +75,7 @@ def baseline_from_dict(data: dict[str, Any]) -> Baseline:
     config = dict(data["config"])
     config["sdp"] = SdpParams(**config["sdp"])
     config["hover"] = HoverConfig(**config["hover"])
+    config["between_prior"] = tuple(float(v) for v in config["between_prior"])
     return Baseline(
         files=tuple(data["files"]),
         source=str(data["source"]),
@@ -73,4 +83,6 @@ def baseline_from_dict(data: dict[str, Any]) -> Baseline:
         segment_samples=int(data["segment_samples"]),
         config=AnalysisConfig(**config),
         axes={name: _axis(axis) for name, axis in data["axes"].items()},
+        flight_segments=tuple(int(n) for n in data["flight_segments"]),
+        rotors=None if data["rotors"] is None else RotorSummary.from_dict(data["rotors"]),
     )

@@ -2,7 +2,8 @@
 
 The z axis weighs most: the paper (Section 2, eqs 3-5) puts the imbalance force close to e3, and on the
 labelled real flights z separates cut from healthy propellers best (docs/method.md). A fault on z alone,
-or on x and y together, is a fault; a suspect z, or a fault on x or y alone, is suspect.
+or on x and y together, is a fault; a suspect z, or a fault on x or y alone, is suspect. A thin
+baseline (too few healthy flights to know how much healthy flights differ) raises a suspicion at most.
 """
 
 from __future__ import annotations
@@ -33,12 +34,17 @@ class AxisScore:
         return "healthy"
 
 
-def flight_verdict(axes: dict[str, AxisScore]) -> tuple[FlightVerdict, str]:
-    """Weighted severity of the axes (z half, x and y a quarter each): >= 1 fault, >= 0.5 suspect."""
+def flight_verdict(axes: dict[str, AxisScore], *, thin: bool = False) -> tuple[FlightVerdict, str]:
+    """Weighted severity of the axes (z half, x and y a quarter each): >= 1 fault, >= 0.5 suspect;
+    with a ``thin`` baseline a fault is reported as suspect, and the reason says so."""
     if not axes:
         return "unknown", "no axis could be scored"
     severity = sum(AXIS_WEIGHTS[a] * _SEVERITY[s.verdict] for a, s in axes.items())
     verdict: FlightVerdict = "fault" if severity >= 1.0 else "suspect" if severity >= 0.5 else "healthy"
     parts = [f"{a}: {s.similarity:.3f} vs threshold {s.threshold:.3f} ({s.verdict})"
              for a, s in sorted(axes.items())]
-    return verdict, f"weighted severity {severity:.2f} (z counts double); " + "; ".join(parts)
+    reason = f"weighted severity {severity:.2f} (z counts double); " + "; ".join(parts)
+    if thin and verdict == "fault":
+        verdict = "suspect"
+        reason += "; a fault by the numbers, but the baseline is too thin to confirm one"
+    return verdict, reason

@@ -14,6 +14,7 @@ from app.analysis.baseline import (
     Range,
     build_axis,
     greys,
+    pooled_between,
     robust_range,
     sliding_sums,
 )
@@ -27,15 +28,15 @@ def _noise(seed: int, count: int, n: int = 200, scale: float = 1.0) -> np.ndarra
     return np.random.default_rng(seed).normal(0.0, scale, (count, n))
 
 
-def _axis(segments: np.ndarray, value_range: Range, group_size: int = 2,
-          between_std: float = 0.03) -> AxisBaseline:
-    return build_axis(segments, PARAMS, value_range, group_size=group_size, between_std=between_std,
-                      k_fault=3.0, k_suspect=2.0)
+def _axis(segments: np.ndarray, value_range: Range, group_size: int = 2, between_ratio: float = 1.0,
+          flights: list[int] | None = None) -> AxisBaseline:
+    return build_axis(segments, PARAMS, value_range, group_size=group_size, between_ratio=between_ratio,
+                      k_fault=3.0, k_suspect=2.0, flights=flights)
 
 
 def test_identical_segments_are_perfectly_similar_and_the_spread_has_a_floor() -> None:
     same = np.repeat(_noise(1, 1), 6, axis=0)
-    axis = _axis(same, Range(), group_size=3, between_std=0.0)
+    axis = _axis(same, Range(), group_size=3, between_ratio=0.0)
     assert axis.healthy == (1.0,) * 6  # every segment held out once, wrapping at the end
     assert axis.healthy_std == MIN_STD
     assert axis.threshold() == pytest.approx(1.0 - 3 * MEDIAN_SPREAD * MIN_STD)
@@ -44,12 +45,32 @@ def test_identical_segments_are_perfectly_similar_and_the_spread_has_a_floor() -
 
 
 def test_a_flight_of_more_groups_gets_a_tighter_threshold_down_to_the_between_flight_spread() -> None:
-    axis = _axis(_noise(2, 12), robust_range(_noise(2, 12)), between_std=0.03)
+    axis = _axis(_noise(2, 12), robust_range(_noise(2, 12)), between_ratio=1.5)
+    between = 1.5 * axis.healthy_std  # one flight: the prior alone, a multiple of the within spread
+    assert axis.between_std == pytest.approx(between) and axis.between_measured is None
     spreads = [axis.flight_std(n) for n in (1, 2, 4, 16, 1e9)]
     assert spreads == sorted(spreads, reverse=True)
-    assert spreads[0] == pytest.approx(math.hypot(MEDIAN_SPREAD * axis.healthy_std, 0.03))
-    assert spreads[-1] == pytest.approx(0.03, abs=1e-6)
+    assert spreads[0] == pytest.approx(math.hypot(MEDIAN_SPREAD * axis.healthy_std, between))
+    assert spreads[-1] == pytest.approx(between, abs=1e-6)
     assert axis.threshold(4) < axis.suspect_below(4) < axis.healthy_mean
+
+
+def test_the_measured_between_flight_spread_is_pooled_with_the_prior() -> None:
+    assert pooled_between(0.1, None, 0, 2.0) == 0.1
+    assert pooled_between(0.1, 0.4, 2, 2.0) == pytest.approx(math.sqrt((2 * 0.01 + 0.16) / 3))
+    assert pooled_between(0.1, 0.0, 5, 2.0) == pytest.approx(math.sqrt(2 * 0.01 / 6))
+
+
+def test_a_baseline_of_unlike_flights_measures_a_wider_between_flight_spread() -> None:
+    alike = np.concatenate([_noise(7, 12), _noise(8, 12)])
+    unlike = np.concatenate([_noise(7, 12), _noise(8, 12, scale=0.5)])  # the same range, half the amplitude
+    value_range = robust_range(alike)
+    same = _axis(alike, value_range, group_size=4, between_ratio=0.0, flights=[12, 12])
+    differ = _axis(unlike, value_range, group_size=4, between_ratio=0.0, flights=[12, 12])
+    assert same.flights == differ.flights == 2
+    assert same.between_measured is not None and differ.between_measured is not None
+    assert differ.between_measured > same.between_measured + 0.05
+    assert differ.threshold(3) < same.threshold(3)
 
 
 def test_too_few_segments_for_two_groups_is_an_analysis_error() -> None:

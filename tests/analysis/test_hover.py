@@ -12,7 +12,7 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from app.analysis.hover import GRID_HZ, HoverConfig, HoverWindow, hover_windows
+from app.analysis.hover import GRID_HZ, HoverConfig, HoverWindow, hover_report, hover_windows
 from app.logs import read_log
 from app.logs.model import AccelStream, FlightLog, Identity, Interval, ModeInterval, Series
 from tests.conftest import PROPCUT_BINARIES, realdata_path
@@ -182,10 +182,22 @@ def test_auto_counts_only_while_stationary() -> None:
     _assert_bounds(windows, [(10.0, 30.0), (50.0, 90.0)])
 
 
-def test_a_9_s_hover_is_too_short_by_default_and_accepted_with_min_duration_5_s() -> None:
-    log = _flight(altitude=lambda t: np.where(_between(t, 10.0, 19.0), 10.0, 0.0))
+def test_a_3_s_hover_is_too_short_by_default_and_accepted_with_min_duration_2_s() -> None:
+    log = _flight(altitude=lambda t: np.where(_between(t, 10.0, 13.0), 10.0, 0.0))
     assert hover_windows(log) == []
-    _assert_bounds(hover_windows(log, HoverConfig(min_duration_s=5.0)), [(10.0, 19.0)])
+    report = hover_report(log)
+    assert report.too_short_s == pytest.approx(3.0, abs=0.11) and report.steady_s == 0.0
+    _assert_bounds(hover_windows(log, HoverConfig(min_duration_s=2.0)), [(10.0, 13.0)])
+
+
+def test_the_report_says_which_rule_removed_how_much() -> None:
+    log = _flight(altitude=lambda t: np.where(_between(t, 10.0, 40.0), 10.0, 0.0))
+    report = hover_report(log)
+    _assert_bounds(report.windows, [(10.0, 40.0)])
+    # the mode rule goes first and takes the 2 s it lets the vehicle settle; altitude the rest
+    assert report.rejected_s["altitude-holding mode"] == pytest.approx(2.0, abs=0.11)
+    assert report.rejected_s["altitude > 1 m"] == pytest.approx(log.duration_s - 32.0, abs=0.11)
+    assert report.main_obstacle() == "altitude > 1 m"
 
 
 def _throttle_dip(t: F64) -> F64:
@@ -311,9 +323,10 @@ def test_log171_hovers_only_inside_loiter() -> None:
     assert {m.name for m in log.modes} == {"LOITER", "ACRO"}
     assert windows and all(_inside(w, [m for m in log.modes if m.name == "LOITER"]) for w in windows), \
         _bounds(windows)
-    # Measured: one window, 186.4-205.8 s; earlier LOITER stretches move too fast. ACRO begins at 205.75 s.
-    assert len(windows) == 1, _bounds(windows)
-    assert abs(windows[0].start_s - 186.4) <= 1.0 and abs(windows[0].end_s - 205.8) <= 1.0, _bounds(windows)
+    # Measured: 186.4-205.8 s, and two shorter LOITER stretches (95.4-100.8, 117.3-126.1 s) between the
+    # moves that are too fast. ACRO begins at 205.75 s.
+    assert len(windows) == 3, _bounds(windows)
+    assert abs(windows[-1].start_s - 186.4) <= 1.0 and abs(windows[-1].end_s - 205.8) <= 1.0, _bounds(windows)
 
 
 @pytest.mark.realdata
@@ -327,3 +340,42 @@ def test_a_ulog_without_modes_or_position_yields_windows_that_say_what_was_not_c
     assert windows[0].reason == (
         "throttle > 0.1; throttle steady; not checked: no flight modes, no arming state, no altitude, "
         "no vertical speed, no horizontal speed, no attitude")
+
+
+def _accel_only(thrust_step: tuple[float, float] | None = None) -> FlightLog:
+    """An IMU CSV as a log: gravity and sensor noise with the motors off for the first 10 s, then the
+    rotors' vibration; ``thrust_step`` adds 2 m/s^2 of specific force (a climb) between two times."""
+    t = np.arange(0.0, DURATION_S, 1.0 / 200.0)
+    rng = np.random.default_rng(3)
+    running = t >= 10.0
+    rotors = np.where(running[:, None], rng.normal(0.0, 1.5, (t.size, 3)), 0.0)
+    accel = rng.normal(0.0, 0.02, (t.size, 3)) + rotors
+    accel[:, 2] -= 9.81
+    if thrust_step is not None:
+        accel[_between(t, *thrust_step), 2] -= 2.0
+    stream = AccelStream(source="CSV", instance=0, t_s=t, accel_mps2=accel.astype(np.float32))
+    return FlightLog(path="imu.csv", format="imu-csv", start_us=0, duration_s=DURATION_S, identity=Identity(),
+                     accel=[stream])
+
+
+def test_an_accelerometer_alone_finds_the_rotors_running_and_a_steady_thrust() -> None:
+    report = hover_report(_accel_only())
+    bounds = _bounds(report.windows)
+    assert len(bounds) == 1 and abs(bounds[0][0] - 10.0) <= 1.0 and bounds[0][1] >= 99.0, bounds
+    assert "rotors running" in report.windows[0].reason and "thrust steady" in report.windows[0].reason
+    assert "not checked: no flight modes" in report.windows[0].reason
+
+
+def test_a_thrust_change_splits_the_windows_of_an_accelerometer_only_log() -> None:
+    windows = _bounds(hover_windows(_accel_only(thrust_step=(50.0, 55.0))))
+    assert len(windows) == 2, windows
+    assert windows[0][1] <= 50.5 and windows[1][0] >= 54.5, windows
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name", ["quadcarbono_M1_Hnominal_corto_inertial", "hexaF550_M1_Hnominal_inertial"])
+def test_the_labelled_imu_csv_flights_are_mostly_steady(name: str) -> None:
+    report = hover_report(_read(f"csv/{name}.csv"))
+    # Measured: 87 s of 129 s and 86 s of 111 s, in 7-9 stretches; the rest is take-off, landing and
+    # thrust changes.
+    assert 0.6 * report.log_s <= report.steady_s <= report.log_s and len(report.windows) >= 2

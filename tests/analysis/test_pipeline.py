@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from app.analysis.hover import HoverWindow
+from app.analysis.hover import HoverWindow, hover_windows
 from app.analysis.pipeline import AnalysisConfig, analyze_flight, build_baseline
 from app.analysis.segments import cut_segments, segment_length
 from app.errors import AnalysisError
@@ -36,16 +36,54 @@ def test_no_hover_gives_unknown_and_no_baseline() -> None:
         build_baseline([no_hover])
     baseline = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))], AnalysisConfig())
     result = analyze_flight(no_hover, baseline)
-    assert result.verdict == "unknown" and result.reason == "no hover window"
+    assert result.verdict == "unknown" and result.evidence is None
+    assert result.reason == ("no steady flight found (most time was lost to: not flown in a mode that holds "
+                             "altitude (POSHOLD, LOITER, ALT_HOLD...)); fly a 20 s hover in POSHOLD or "
+                             "LOITER")
 
 
-def test_a_hover_shorter_than_one_group_is_unknown_and_says_why() -> None:
+def test_a_hover_shorter_than_one_group_is_unknown_and_says_how_much_is_needed() -> None:
     healthy = [read_log(realdata_path(f"propcut/good_prop_hover_{n}.BIN")) for n in (1, 2)]
     baseline = build_baseline(healthy, replace(AnalysisConfig(), group_s=50.0))  # 104 s of segments
     short = read_log(realdata_path("propcut/20_mm_cut_hover_1.BIN"))  # 35 s of hover
     result = analyze_flight(short, baseline)
     assert result.verdict == "unknown" and not result.axes
-    assert result.reason == "17 hover segment(s) of 2.0 s; a score needs 25 in a row (50 s of steady hover)"
+    assert result.evidence is not None and result.evidence.segments == 17 and not result.evidence.enough
+    assert result.reason == ("only 34 s of steady flight in 1 stretch(es); a verdict needs 50 s: fly a 54 s "
+                             "hover in POSHOLD or LOITER")
+
+
+def test_telemetry_and_short_logs_say_what_is_missing() -> None:
+    baseline = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))])
+    slow = analyze_flight(read_log(realdata_path("tlog/vtol.tlog")), baseline)
+    assert slow.verdict == "unknown" and "logged at 4.2 Hz, too slow" in slow.reason
+    tiny = analyze_flight(read_log(realdata_path("parser/backend_log_80k.bin")), baseline)
+    assert tiny.verdict == "unknown" and tiny.reason.startswith("the log is only 0 s long")
+
+
+def test_evidence_is_pooled_over_the_steady_stretches_of_a_flight() -> None:
+    """The healthy octo flight has no stretch of 16 s, only shorter ones: together they make a score."""
+    octo = read_log(realdata_path("octo/octo_healthy_02.BIN"))
+    baseline = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))])  # any 25 Hz one
+    windows = hover_windows(octo, baseline.config.hover)
+    assert max(w.duration_s for w in windows) < 16.0 < sum(w.duration_s for w in windows)
+    result = analyze_flight(octo, baseline)
+    assert result.evidence is not None and result.evidence.windows == len(windows) >= 4
+    assert result.evidence.used_s >= 48.0 and result.axes and result.verdict != "unknown"
+
+
+def test_a_thin_baseline_reports_a_fault_as_suspect_and_says_why() -> None:
+    """The cut octo flight is a fault by the numbers (x and y), but one healthy flight cannot confirm it."""
+    baseline = build_baseline([read_log(realdata_path("octo/octo_healthy_02.BIN"))])
+    assert baseline.thin and baseline.strength()["advice"].endswith("add two more healthy flights of "
+                                                                    "this airframe to it")
+    result = analyze_flight(read_log(realdata_path("octo/octo_cut35mm_07.BIN")), baseline)
+    assert {result.axes["x"].verdict, result.axes["y"].verdict} == {"fault"}
+    assert result.verdict == "suspect" and "too thin to confirm" in result.reason
+    assert result.second is not None and result.second.suspect_rotor is None
+    assert "no motor outputs" in result.second.rotor_text
+    thick = replace(baseline, config=replace(baseline.config, thin_below_flights=1))
+    assert analyze_flight(read_log(realdata_path("octo/octo_cut35mm_07.BIN")), thick).verdict == "fault"
 
 
 def test_a_baseline_shorter_than_two_groups_says_how_much_hover_it_needs() -> None:

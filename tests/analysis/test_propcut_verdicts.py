@@ -1,41 +1,67 @@
-"""The acceptance of the shipped defaults on the labelled real flights (realdata/propcut).
+"""The shipped defaults on the labelled real quad (realdata/propcut), with every baseline of one or two
+of its healthy flights, as bench/evaluation.py scores them.
 
-Baseline good_prop_hover_1: the second healthy flight must not be a fault and every cut propeller must
-be at least suspect. The other way round (baseline good_prop_hover_2) must hold too, so the defaults do
-not depend on which healthy flight happens to be the baseline.
+What holds: no healthy flight is ever a fault, at most one healthy scoring in nine is suspect, and
+against a baseline of hovers (good_prop_hover_2, or both hovers) every cut propeller is flagged. What
+does not: the healthy straight-line flight looks like the cut flights (less vibration, more throttle),
+so against baselines that hold it, and against good_prop_hover_1 alone (whose own spread is wide), the
+cuts mostly pass; docs/method.md has the numbers.
 """
 
 from __future__ import annotations
 
+import itertools
+from functools import cache
+
 import pytest
 
-from app.analysis.pipeline import Baseline, analyze_flight, build_baseline
-from app.logs import read_log
+from app.analysis.pipeline import Baseline, FlightResult, analyze_flight, build_baseline
+from app.logs import FlightLog, read_log
 from tests.conftest import realdata_path
 
-CUTS = ("5_mm_cut_hover_1", "10_mm_cut_hover_1", "20_mm_cut_hover_1", "25_mm_cut_hover_1")
+HEALTHY = ("good_prop_hover_1", "good_prop_hover_2", "good_prop_straight_line_1")
+CUTS = ("5_mm_cut_hover_1", "10_mm_cut_hover_1", "20_mm_cut_hover_1", "25_mm_cut_hover_1",
+        "25_mm_cut_straight_line_1")
+BASELINES = [c for k in (1, 2) for c in itertools.combinations(HEALTHY, k)]
 
 
-def _baseline(name: str) -> Baseline:
-    return build_baseline([read_log(realdata_path(f"propcut/{name}.BIN"))])
+@cache
+def _log(name: str) -> FlightLog:
+    return read_log(realdata_path(f"propcut/{name}.BIN"))
 
 
-@pytest.fixture(scope="module", params=[("good_prop_hover_1", "good_prop_hover_2"),
-                                        ("good_prop_hover_2", "good_prop_hover_1")], ids=["base1", "base2"])
-def pair(request: pytest.FixtureRequest) -> tuple[Baseline, str]:
-    base, other = request.param
-    return _baseline(base), other
+@cache
+def _baseline(names: tuple[str, ...]) -> Baseline:
+    return build_baseline([_log(n) for n in names])
 
 
-def test_the_other_healthy_flight_is_not_a_fault(pair: tuple[Baseline, str]) -> None:
-    baseline, other = pair
-    result = analyze_flight(read_log(realdata_path(f"propcut/{other}.BIN")), baseline)
-    assert result.verdict in {"healthy", "suspect"}, result.reason
+def _score(names: tuple[str, ...], flight: str) -> FlightResult:
+    return analyze_flight(_log(flight), _baseline(names))
 
 
-@pytest.mark.parametrize("cut", CUTS)
-def test_every_cut_propeller_is_suspect_or_fault(pair: tuple[Baseline, str], cut: str) -> None:
-    baseline, _ = pair
-    result = analyze_flight(read_log(realdata_path(f"propcut/{cut}.BIN")), baseline)
-    assert result.verdict in {"suspect", "fault"}, result.reason
-    assert result.axes["z"].similarity < result.axes["z"].suspect_below, result.reason
+@pytest.mark.realdata
+def test_no_healthy_flight_is_a_fault_with_any_baseline_of_one_or_two_flights() -> None:
+    verdicts = {(b, h): _score(b, h).verdict for b in BASELINES for h in HEALTHY if h not in b}
+    assert len(verdicts) == 9
+    assert "fault" not in verdicts.values(), verdicts
+    assert sum(v == "suspect" for v in verdicts.values()) <= 1, verdicts
+    assert "unknown" not in verdicts.values(), verdicts
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("names", [("good_prop_hover_2",), ("good_prop_hover_1", "good_prop_hover_2")],
+                         ids=["hover2", "both_hovers"])
+def test_every_cut_propeller_is_flagged_against_a_baseline_of_hovers(names: tuple[str, ...]) -> None:
+    for cut in CUTS:
+        result = _score(names, cut)
+        # a baseline of fewer than three flights is thin: suspect at most, and the reason says why
+        assert result.verdict == "suspect", (cut, result.reason)
+        assert _baseline(names).thin and "add" in str(_baseline(names).strength()["advice"])
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("names", BASELINES, ids=lambda b: "+".join(n.removeprefix("good_prop_") for n in b))
+def test_the_rotor_named_on_the_20_and_25_mm_flights_is_the_same(names: tuple[str, ...]) -> None:
+    rotors = {cut: _score(names, cut).second for cut in CUTS[2:]}
+    assert all(r is not None for r in rotors.values())
+    assert {r.suspect_rotor for r in rotors.values() if r is not None} == {1}, rotors

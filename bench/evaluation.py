@@ -1,0 +1,247 @@
+"""Leave-flights-out evaluation over every labelled airframe: how the defaults are chosen.
+
+    python bench/evaluation.py [--realdata ../shared/realdata] [--sim N] [--grid]
+
+For each airframe, every baseline of one or two of its healthy flights; every other flight of it scored
+against each. Per airframe: healthy scorings called fault / suspect, damaged scorings flagged (suspect or
+fault), flights unknown, and the z-axis AUC of the deviation d (damaged against healthy scorings). With
+``--grid``, the totals under other priors and decision limits, from the same similarities (the
+thresholds are recomputed, the patterns are not redrawn). ``--sim N`` adds a simulated quad at 25 and at
+400 Hz with N healthy and N damaged flights that differ like real ones (bench/labelled.py). Prints
+Markdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from app.analysis.baseline import pooled_between
+from app.analysis.pipeline import AnalysisConfig, Baseline, FlightResult, analyze_flight, build_baseline
+from app.analysis.segments import AXES
+from app.analysis.verdict import flight_verdict
+from app.errors import AnalysisError
+from bench.labelled import Airframe, real_airframes, sim_airframe
+
+
+@dataclass
+class Scoring:
+    airframe: str
+    baseline: tuple[str, ...]
+    flight: str
+    damaged: bool
+    result: FlightResult
+    engine: Baseline
+
+    def deviation(self, axis: str, prior_scale: float = 1.0) -> float:
+        score = self.result.axes.get(axis)
+        if score is None:
+            return math.nan
+        ref = _rescaled(self.engine, axis, prior_scale)
+        return (ref.healthy_mean - score.similarity) / ref.flight_std(score.segments / self.engine.group_size)
+
+    def verdict(self, prior_scale: float = 1.0, k_suspect: float | None = None,
+                k_fault: float | None = None, thin: bool | None = None) -> str:
+        """The verdict under another prior and other limits; ``thin=False`` lifts the thin-baseline cap."""
+        if not self.result.axes:
+            return "unknown"
+        scores = {}
+        for axis, score in self.result.axes.items():
+            ref = _rescaled(self.engine, axis, prior_scale, k_suspect, k_fault)
+            groups = score.segments / self.engine.group_size
+            scores[axis] = replace(score, threshold=ref.threshold(groups),
+                                   suspect_below=ref.suspect_below(groups))
+        return flight_verdict(scores, thin=self.engine.thin and thin is not False)[0]
+
+REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"
+
+
+def _rescaled(engine: Baseline, axis: str, prior_scale: float, k_suspect: float | None = None,
+              k_fault: float | None = None):  # noqa: ANN202 - an AxisBaseline
+    ref = engine.axes[axis]
+    between = pooled_between(ref.between_prior * prior_scale, ref.between_measured, ref.flights,
+                             engine.config.prior_weight)
+    return replace(ref, between_std=between, k_suspect=k_suspect or ref.k_suspect,
+                   k_fault=k_fault or ref.k_fault)
+
+
+def score_airframe(frame: Airframe, cfg: AnalysisConfig) -> tuple[list[Scoring], list[str]]:
+    out, problems = [], []
+    names = list(frame.healthy)
+    for size in (1, 2):
+        for chosen in itertools.combinations(names, size):
+            try:
+                engine = build_baseline([frame.healthy[n] for n in chosen], cfg)
+            except AnalysisError as err:
+                problems.append(f"baseline {' + '.join(chosen)}: {err}")
+                continue
+            others = [(n, frame.healthy[n], False) for n in names if n not in chosen]
+            others += [(n, log, True) for n, log in frame.damaged.items()]
+            for name, log, damaged in others:
+                out.append(Scoring(frame.name, chosen, name, damaged, analyze_flight(log, engine), engine))
+    for name, log in frame.whole.items():
+        try:
+            engine = build_baseline([log], cfg)
+        except AnalysisError as err:
+            problems.append(f"baseline {name}: {err}")
+            continue
+        for other, flight in frame.damaged.items():
+            out.append(Scoring(frame.name, (name,), other, True, analyze_flight(flight, engine), engine))
+    return out, problems
+
+
+def auc(healthy: list[float], damaged: list[float]) -> float:
+    """P(a damaged scoring deviates more than a healthy one)."""
+    h = np.asarray([v for v in healthy if not math.isnan(v)])
+    d = np.asarray([v for v in damaged if not math.isnan(v)])
+    if not h.size or not d.size:
+        return math.nan
+    return float((d[:, None] > h[None, :]).mean() + 0.5 * (d[:, None] == h[None, :]).mean())
+
+
+def counts(scorings: list[Scoring], **kw: float | bool) -> dict[str, int]:
+    healthy = [s.verdict(**kw) for s in scorings if not s.damaged]
+    damaged = [s.verdict(**kw) for s in scorings if s.damaged]
+    return {"healthy": len(healthy), "h_fault": healthy.count("fault"), "h_suspect": healthy.count("suspect"),
+            "h_unknown": healthy.count("unknown"), "damaged": len(damaged),
+            "d_flagged": sum(v in ("suspect", "fault") for v in damaged), "d_fault": damaged.count("fault"),
+            "d_unknown": damaged.count("unknown")}
+
+
+def _pct(a: int, b: int) -> str:
+    return f"{a}/{b}" + (f" ({100 * a / b:.0f} %)" if b else "")
+
+
+def summary_table(by_frame: dict[str, list[Scoring]], frames: dict[str, Airframe]) -> None:
+    print("| airframe | healthy scorings | healthy fault | healthy suspect | damaged flagged | damaged fault "
+          "| unknown (healthy/damaged) | AUC z | AUC worst axis-max |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    total: dict[str, int] = {}
+    for name, scorings in by_frame.items():
+        c = counts(scorings)
+        total = {k: total.get(k, 0) + v for k, v in c.items()}
+        hz = [s.deviation("z") for s in scorings if not s.damaged]
+        dz = [s.deviation("z") for s in scorings if s.damaged]
+        hm = [max(s.deviation(a) for a in AXES) for s in scorings if not s.damaged]
+        dm = [max(s.deviation(a) for a in AXES) for s in scorings if s.damaged]
+        label = name + (" (healthy = halves of one flight)" if frames[name].halves else "")
+        print(f"| {label} | {c['healthy']} | {c['h_fault']} | {_pct(c['h_suspect'], c['healthy'])} "
+              f"| {_pct(c['d_flagged'], c['damaged'])} | {c['d_fault']} | {c['h_unknown']}/{c['d_unknown']} "
+              f"| {auc(hz, dz):.2f} | {auc(hm, dm):.2f} |")
+    print(f"| **total** | {total['healthy']} | {total['h_fault']} "
+          f"| {_pct(total['h_suspect'], total['healthy'])} "
+          f"| {_pct(total['d_flagged'], total['damaged'])} | {total['d_fault']} "
+          f"| {total['h_unknown']}/{total['d_unknown']} | | |")
+
+
+def detail_table(scorings: list[Scoring]) -> None:
+    print("| airframe | baseline | flight | label | steady s used | d x/y/z | verdict |")
+    print("|---|---|---|---|---|---|---|")
+    for s in scorings:
+        ev = s.result.evidence
+        used = f"{ev.used_s:.0f}" if ev else "-"
+        d = "/".join("-" if math.isnan(v) else f"{v:.1f}" for v in (s.deviation(a) for a in AXES))
+        label = "damaged" if s.damaged else "healthy"
+        print(f"| {s.airframe} | {' + '.join(s.baseline)} | {s.flight} | {label} "
+              f"| {used} | {d} | {s.verdict()} |")
+
+
+def grid_table(scorings: list[Scoring]) -> None:
+    """Real and simulated airframes apart: the simulated damage at 25 Hz is invisible by construction."""
+    real = [s for s in scorings if not s.airframe.startswith("sim")]
+    sim = [s for s in scorings if s.airframe.startswith("sim")]
+    print("| prior x | k suspect | k fault | thin caps fault | real: healthy fault | real: healthy suspect "
+          "| real: damaged flagged | real: damaged fault | sim: healthy fault / suspect "
+          "| sim: damaged flagged |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    grid = itertools.product((0.5, 0.75, 1.0, 1.5), (1.5, 2.0, 2.5), (3.0, 4.0), (True, False))
+    for scale, ks, kf, thin in grid:
+        kw: dict[str, float | bool] = {"prior_scale": scale, "k_suspect": ks, "k_fault": kf}
+        if not thin:
+            kw["thin"] = False
+        r, m = counts(real, **kw), counts(sim, **kw) if sim else None
+        simcells = "- | -"
+        if m:
+            simcells = (f"{m['h_fault']} / {_pct(m['h_suspect'], m['healthy'])} "
+                        f"| {_pct(m['d_flagged'], m['damaged'])}")
+        print(f"| {scale:g} | {ks:g} | {kf:g} | {'yes' if thin else 'no'} | {r['h_fault']} "
+              f"| {_pct(r['h_suspect'], r['healthy'])} | {_pct(r['d_flagged'], r['damaged'])} "
+              f"| {r['d_fault']} "
+              f"| {simcells} |")
+
+
+HOVER_VARIANTS = {
+    "shipped": {},
+    "windows of 10 s or more": {"min_duration_s": 10.0},
+    "windows of 2 s or more": {"min_duration_s": 2.0},
+    "|vz| < 1 m/s": {"max_vertical_speed_mps": 1.0},
+    "horizontal speed < 3 m/s": {"max_horizontal_speed_mps": 3.0},
+    "tilt within 10 deg of trim": {"max_tilt_deg": 10.0},
+    "no throttle-steady rule": {"max_throttle_std": 1.0},
+}
+
+
+def variants_table(frames: list[Airframe]) -> None:
+    print("| hover rules | healthy fault | healthy suspect | damaged flagged | unknown "
+          "| mean steady s used |")
+    print("|---|---|---|---|---|---|")
+    for label, change in HOVER_VARIANTS.items():
+        base = AnalysisConfig()
+        cfg = replace(base, hover=replace(base.hover, **change))
+        scorings = [s for f in frames for s in score_airframe(f, cfg)[0]]
+        c = counts(scorings)
+        used = [s.result.evidence.used_s for s in scorings if s.result.evidence]
+        print(f"| {label} | {c['h_fault']} | {_pct(c['h_suspect'], c['healthy'])} "
+              f"| {_pct(c['d_flagged'], c['damaged'])} | {c['h_unknown'] + c['d_unknown']} "
+              f"| {np.mean(used):.0f} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--realdata", type=Path, default=REALDATA)
+    parser.add_argument("--sim", type=int, default=0, help="simulated flights per label (default: none)")
+    parser.add_argument("--sim-dir", type=Path, help="keep (and reuse) the simulated logs here")
+    parser.add_argument("--grid", action="store_true", help="totals under other priors and limits")
+    parser.add_argument("--detail", action="store_true", help="one row per scoring")
+    parser.add_argument("--hover", action="store_true", help="totals under other hover rules")
+    args = parser.parse_args()
+    start = time.perf_counter()
+    print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
+    frames = real_airframes(args.realdata)
+    if args.sim:
+        frames += [sim_airframe(args.sim, seed=7, imu_rate_hz=rate, folder=args.sim_dir)
+                   for rate in (25, 400)]
+    cfg = AnalysisConfig()
+    by_frame: dict[str, list[Scoring]] = {}
+    for frame in frames:
+        scorings, problems = score_airframe(frame, cfg)
+        by_frame[frame.name] = scorings
+        for p in problems:
+            print(f"- {frame.name}: {p}")
+    print(f"\nShipped defaults: prior {cfg.between_prior}, weight {cfg.prior_weight:g}, thin below "
+          f"{cfg.thin_below_flights} flights, suspect d > {cfg.k_suspect:g}, fault d > {cfg.k_fault:g}, "
+          f"hover windows of {cfg.hover.min_duration_s:g} s or more.\n")
+    summary_table(by_frame, {f.name: f for f in frames})
+    everything = [s for v in by_frame.values() for s in v]
+    if args.detail:
+        print()
+        detail_table(everything)
+    if args.grid:
+        print()
+        grid_table(everything)
+    if args.hover:
+        print()
+        variants_table(frames)
+    print(f"\n{time.perf_counter() - start:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
