@@ -18,18 +18,19 @@ import itertools
 import math
 import os
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from labelled import Airframe, real_airframes, sim_airframe
 
 from app.analysis.baseline import pooled_between
 from app.analysis.pipeline import AnalysisConfig, Baseline, FlightResult, analyze_flight, build_baseline
 from app.analysis.segments import AXES
 from app.analysis.verdict import flight_verdict
 from app.errors import AnalysisError
-from bench.labelled import Airframe, real_airframes, sim_airframe
 
 
 @dataclass
@@ -180,28 +181,33 @@ def grid_table(scorings: list[Scoring]) -> None:
 
 HOVER_VARIANTS = {
     "shipped": {},
-    "windows of 10 s or more": {"min_duration_s": 10.0},
+    "windows of 10 s or more (engine 0.2)": {"min_duration_s": 10.0},
     "windows of 2 s or more": {"min_duration_s": 2.0},
-    "|vz| < 1 m/s": {"max_vertical_speed_mps": 1.0},
-    "horizontal speed < 3 m/s": {"max_horizontal_speed_mps": 3.0},
+    "vertical speed < 0.5 m/s (engine 0.2)": {"max_vertical_speed_mps": 0.5},
+    "horizontal speed < 1 m/s (engine 0.2)": {"max_horizontal_speed_mps": 1.0},
+    "both speeds as in engine 0.2": {"max_vertical_speed_mps": 0.5, "max_horizontal_speed_mps": 1.0},
     "tilt within 10 deg of trim": {"max_tilt_deg": 10.0},
     "no throttle-steady rule": {"max_throttle_std": 1.0},
 }
 
 
 def variants_table(frames: list[Airframe]) -> None:
-    print("| hover rules | healthy fault | healthy suspect | damaged flagged | unknown "
-          "| mean steady s used |")
-    print("|---|---|---|---|---|---|")
+    print("| hover rules | real: healthy fault / suspect | real: damaged flagged "
+          "| sim: healthy fault / suspect | sim: damaged flagged | unknown | mean steady s used |")
+    print("|---|---|---|---|---|---|---|")
     for label, change in HOVER_VARIANTS.items():
         base = AnalysisConfig()
         cfg = replace(base, hover=replace(base.hover, **change))
         scorings = [s for f in frames for s in score_airframe(f, cfg)[0]]
-        c = counts(scorings)
+        cells = []
+        for part in ([s for s in scorings if not s.airframe.startswith("sim")],
+                     [s for s in scorings if s.airframe.startswith("sim")]):
+            c = counts(part) if part else None
+            cells.append(f"{c['h_fault']} / {_pct(c['h_suspect'], c['healthy'])} "
+                         f"| {_pct(c['d_flagged'], c['damaged'])}" if c else "- | -")
+        unknown = sum(s.verdict() == "unknown" for s in scorings)
         used = [s.result.evidence.used_s for s in scorings if s.result.evidence]
-        print(f"| {label} | {c['h_fault']} | {_pct(c['h_suspect'], c['healthy'])} "
-              f"| {_pct(c['d_flagged'], c['damaged'])} | {c['h_unknown'] + c['d_unknown']} "
-              f"| {np.mean(used):.0f} |")
+        print(f"| {label} | {cells[0]} | {cells[1]} | {unknown} | {np.mean(used):.0f} |")
 
 
 def main() -> None:
@@ -216,9 +222,10 @@ def main() -> None:
     start = time.perf_counter()
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
     frames = real_airframes(args.realdata)
-    if args.sim:
-        frames += [sim_airframe(args.sim, seed=7, imu_rate_hz=rate, folder=args.sim_dir)
-                   for rate in (25, 400)]
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.sim_dir or Path(tmp)
+        if args.sim:
+            frames += [sim_airframe(args.sim, seed=7, imu_rate_hz=rate, folder=folder) for rate in (25, 400)]
     cfg = AnalysisConfig()
     by_frame: dict[str, list[Scoring]] = {}
     for frame in frames:

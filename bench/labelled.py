@@ -8,7 +8,6 @@ each half only): they show the spread within one flight, not between flights, an
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -80,13 +79,14 @@ def real_airframes(realdata: Path) -> list[Airframe]:
     return out
 
 
-def sim_airframe(flights: int, seed: int, imu_rate_hz: int, folder: Path | None = None) -> Airframe:
+def sim_airframe(flights: int, seed: int, imu_rate_hz: int, folder: Path) -> Airframe:
     """One simulated quad: ``flights`` healthy flights and as many with a chipped prop (5-20 g*mm on one
-    rotor), each flight with its own wind, payload, air density, frame vibration and regime."""
+    rotor), each flight with its own wind, payload, air density, frame vibration and regime; the logs are
+    written to ``folder`` once and read from there after."""
     from app.sim.simulator import FlightOptions, simulate_flight
 
     rng = np.random.default_rng(seed)
-    where = Path(folder or tempfile.mkdtemp(prefix="propwatch-eval-"))
+    where = folder
     healthy, damaged = {}, {}
     for k in range(2 * flights):
         is_damaged = k >= flights

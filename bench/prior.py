@@ -16,15 +16,16 @@ import argparse
 import math
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
+from labelled import Airframe, real_airframes, sim_airframe
 
 from app.analysis.baseline import MEDIAN_SPREAD
 from app.analysis.pipeline import AnalysisConfig, analyze_flight, build_baseline
 from app.analysis.segments import AXES
 from app.errors import AnalysisError
-from bench.labelled import Airframe, real_airframes, sim_airframe
 
 REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"
 
@@ -63,8 +64,10 @@ def main() -> None:
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
     cfg = AnalysisConfig()
     frames = real_airframes(args.realdata)
-    if args.sim:
-        frames += [sim_airframe(args.sim, seed=7, imu_rate_hz=r, folder=args.sim_dir) for r in (25, 400)]
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.sim_dir or Path(tmp)
+        if args.sim:
+            frames += [sim_airframe(args.sim, seed=7, imu_rate_hz=rate, folder=folder) for rate in (25, 400)]
     print("| airframe | healthy flights | pairs | between std x/y/z | as x within std x/y/z | pooled |")
     print("|---|---|---|---|---|---|")
     pooled_abs: dict[str, list[float]] = {a: [] for a in AXES}

@@ -37,8 +37,10 @@ STATIONARY_MODES = frozenset({"AUTO", "AUTO_MISSION", "GUIDED_NOGPS"})
 class HoverConfig:
     min_duration_s: float = 4.0  # two 2 s segments: a flight's evidence is pooled over its stretches
     settle_after_mode_change_s: float = 2.0
-    max_vertical_speed_mps: float = 0.5
-    max_horizontal_speed_mps: float = 1.0
+    # steady flight, not only hover: looser than 0.5 and 1 m/s cost no measured detection or false alarm
+    # (bench/evaluation.py --hover) and give hand-flown flights more evidence
+    max_vertical_speed_mps: float = 1.0
+    max_horizontal_speed_mps: float = 3.0
     max_tilt_deg: float = 5.0  # from the attitude's own trim: wind and centre of gravity lean a hover
     trim_window_s: float = 10.0
     max_trim_deg: float = 15.0
@@ -157,6 +159,32 @@ def _speeds(log: FlightLog, grid: F64) -> tuple[F64 | None, F64 | None]:
     return horizontal, vertical
 
 
+def _climbed(log: FlightLog, grid: F64) -> F64 | None:
+    """Height above the ground from the integrated vertical speed, for logs without an altitude: an
+    armed vehicle idling on the ground is steady, but not flying. The ground is the level at each
+    arming (the integral drifts a metre or so over a flight), or without arming events the lowest level
+    the integral holds for a while (its 5th percentile)."""
+    vel = log.velocity_ned_mps
+    climb = None
+    if vel is not None and vel.values.ndim == 2 and vel.values.shape[1] >= 3:
+        down = _hold(vel, grid, 2)
+        climb = None if down is None else -down
+    if climb is None:
+        climb = _hold(log.climb_rate_mps, grid)
+    if climb is None:
+        return None
+    height: F64 = np.cumsum(np.nan_to_num(climb)) / GRID_HZ
+    if not log.armed:
+        return height - float(np.percentile(height, 5))
+    ground = np.full(grid.size, float(np.percentile(height, 5)))
+    for iv in log.armed:
+        inside = (grid >= iv.start_s) & (grid <= iv.end_s)
+        if inside.any():
+            ground[inside] = height[np.argmax(inside)]
+    out: F64 = height - ground
+    return out
+
+
 def _rolling_median(x: F64, width: int, step: int) -> F64:
     """Median of the ``width`` samples around each point, computed every ``step`` samples and taken
     from the nearest: a trim changes over seconds, and a median per grid point would cost more than
@@ -244,8 +272,12 @@ def hover_report(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> HoverRepor
     rules.apply("altitude-holding mode", _mode_mask(log, grid, cfg), "no flight modes")
     rules.apply("armed", _armed_mask(log, grid), "no arming state")
     alt, throttle = _hold(log.altitude_m, grid), _hold(log.throttle, grid)
-    airborne = None if alt is None else np.nan_to_num(alt) > cfg.min_altitude_m
-    rules.apply(f"altitude > {cfg.min_altitude_m:g} m", airborne, "no altitude")
+    if alt is not None:
+        rules.apply(f"altitude > {cfg.min_altitude_m:g} m", np.nan_to_num(alt) > cfg.min_altitude_m, "")
+    else:
+        climbed = _climbed(log, grid)
+        rules.apply(f"altitude > {cfg.min_altitude_m:g} m (from the vertical speed)",
+                    None if climbed is None else climbed > cfg.min_altitude_m, "no altitude")
     rules.apply(f"throttle > {cfg.min_throttle:g}",
                 None if throttle is None else np.nan_to_num(throttle) > cfg.min_throttle, "no throttle")
     horizontal, vertical = _speeds(log, grid)

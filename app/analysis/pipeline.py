@@ -176,7 +176,7 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
     rate = stream.rate_hz if stream is not None else None
     if stream is None or rate is None or rate < MIN_RATE_HZ or not windows:
         return FlightResult(log.path, windows, "unknown", unknown_reason(report, rate, None), {}, {}, None)
-    segs = cut_segments(stream, windows, baseline.segment_samples)
+    segs = cut_segments(stream, windows, baseline.segment_samples, rate)
     group = baseline.group_size
     evidence = Evidence(report.steady_s, len(windows), len(segs), baseline.segment_samples / rate, group)
     if not evidence.enough:

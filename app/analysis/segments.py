@@ -45,13 +45,15 @@ def segment_length(stream: AccelStream, segment_s: float) -> int:
     return min(wanted, typical) if typical < wanted else wanted
 
 
-def cut_segments(stream: AccelStream, windows: list[HoverWindow], length: int) -> Segments:
+def cut_segments(stream: AccelStream, windows: list[HoverWindow], length: int,
+                 rate_hz: float | None = None) -> Segments:
     """Non-overlapping segments of ``length`` samples inside the hover windows, contiguous only.
 
-    A segment never spans a gap between batches; shorter stretches are left out.
+    A segment never spans a gap between batches; shorter stretches are left out. ``rate_hz`` is the
+    stream's rate when the caller has it (a median over every sample: worth computing once).
     """
     pieces: list[npt.NDArray[np.float32]] = []
-    rate = stream.rate_hz  # a median over every sample: once
+    rate = stream.rate_hz if rate_hz is None else rate_hz
     if length >= MIN_SAMPLES:
         t = stream.t_s
         starts, ends = _runs(t, rate)

@@ -23,8 +23,8 @@ Bounds = list[tuple[float, float]]
 
 STEP = 1.0 / GRID_HZ
 DURATION_S = 100.0
-ALL_RULES = ("altitude-holding mode; armed; altitude > 1 m; throttle > 0.1; |vz| < 0.5 m/s; "
-             "horizontal speed < 1 m/s; tilt within 5 deg of trim; trim < 15 deg; throttle steady")
+ALL_RULES = ("altitude-holding mode; armed; altitude > 1 m; throttle > 0.1; |vz| < 1 m/s; "
+             "horizontal speed < 3 m/s; tilt within 5 deg of trim; trim < 15 deg; throttle steady")
 
 
 def _between(t: F64, start: float, end: float) -> npt.NDArray[np.bool_]:
@@ -149,13 +149,13 @@ def _climb(rate_mps: float) -> tuple[Signal, Signal]:
     return altitude, velocity
 
 
-def test_climbing_at_1_mps_is_not_hover() -> None:
-    altitude, velocity = _climb(1.0)
+def test_climbing_at_1_5_mps_is_not_steady() -> None:
+    altitude, velocity = _climb(1.5)
     _assert_bounds(hover_windows(_flight(altitude=altitude, velocity=velocity)), [(10.0, 40.0), (60.0, 90.0)])
 
 
-def test_climbing_at_0_4_mps_is_still_hover() -> None:
-    altitude, velocity = _climb(0.4)
+def test_climbing_at_0_8_mps_is_still_steady() -> None:
+    altitude, velocity = _climb(0.8)
     _assert_bounds(hover_windows(_flight(altitude=altitude, velocity=velocity)), [(10.0, 90.0)])
 
 
@@ -223,8 +223,8 @@ def test_each_other_rule_cuts_its_own_violation_out(flight: Callable[[], FlightL
 
 def test_without_ned_velocity_ground_speed_and_climb_rate_stand_in() -> None:
     log = _flight(velocity=None,
-                  ground_speed=lambda t: np.where(_between(t, 30.0, 40.0), 2.0, 0.0),
-                  climb_rate=lambda t: np.where(_between(t, 60.0, 70.0), -1.0, 0.0))
+                  ground_speed=lambda t: np.where(_between(t, 30.0, 40.0), 4.0, 0.0),
+                  climb_rate=lambda t: np.where(_between(t, 60.0, 70.0), -1.5, 0.0))
     windows = hover_windows(log)
     _assert_bounds(windows, [(10.0, 30.0), (40.0, 60.0), (70.0, 90.0)])
     assert windows[0].reason == ALL_RULES
@@ -273,9 +273,9 @@ def test_a_log_without_accelerometer_has_no_windows() -> None:
 PROPCUT_WINDOWS = {
     "propcut/good_prop_hover_1.BIN": (23.4, 71.7),
     "propcut/good_prop_hover_2.BIN": (24.5, 85.8),
-    "propcut/5_mm_cut_hover_1.BIN": (30.4, 78.5),
-    "propcut/10_mm_cut_hover_1.BIN": (30.5, 72.9),
-    "propcut/20_mm_cut_hover_1.BIN": (32.3, 67.8),
+    "propcut/5_mm_cut_hover_1.BIN": (25.7, 84.0),  # from the end of the climb, below 1 m/s
+    "propcut/10_mm_cut_hover_1.BIN": (24.9, 77.7),
+    "propcut/20_mm_cut_hover_1.BIN": (28.3, 78.2),
     "propcut/25_mm_cut_hover_1.BIN": (23.8, 70.3),
 }
 
@@ -379,3 +379,14 @@ def test_the_labelled_imu_csv_flights_are_mostly_steady(name: str) -> None:
     # Measured: 87 s of 129 s and 86 s of 111 s, in 7-9 stretches; the rest is take-off, landing and
     # thrust changes.
     assert 0.6 * report.log_s <= report.steady_s <= report.log_s and len(report.windows) >= 2
+
+
+def test_without_altitude_the_climb_from_the_vertical_speed_tells_ground_from_air() -> None:
+    """Armed and idle on the ground for 20 s, a climb of 10 m, a hover: only the hover is steady flight."""
+    def velocity(t: F64) -> F64:
+        down = np.where(_between(t, 20.0, 25.0), -2.0, 0.0) + np.where(_between(t, 92.0, 97.0), 2.0, 0.0)
+        return np.column_stack([np.zeros(t.size), np.zeros(t.size), down])
+    report = hover_report(_flight(altitude=None, velocity=velocity))
+    bounds = _bounds(report.windows)
+    assert len(bounds) == 1 and 25.0 <= bounds[0][0] <= 26.0 and 91.0 <= bounds[0][1] <= 92.5, bounds
+    assert "altitude > 1 m (from the vertical speed)" in report.windows[0].reason

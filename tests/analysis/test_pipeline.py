@@ -45,11 +45,11 @@ def test_no_hover_gives_unknown_and_no_baseline() -> None:
 def test_a_hover_shorter_than_one_group_is_unknown_and_says_how_much_is_needed() -> None:
     healthy = [read_log(realdata_path(f"propcut/good_prop_hover_{n}.BIN")) for n in (1, 2)]
     baseline = build_baseline(healthy, replace(AnalysisConfig(), group_s=50.0))  # 104 s of segments
-    short = read_log(realdata_path("propcut/20_mm_cut_hover_1.BIN"))  # 35 s of hover
+    short = read_log(realdata_path("propcut/20_mm_cut_hover_1.BIN"))  # 50 s of steady flight
     result = analyze_flight(short, baseline)
     assert result.verdict == "unknown" and not result.axes
-    assert result.evidence is not None and result.evidence.segments == 17 and not result.evidence.enough
-    assert result.reason == ("only 34 s of steady flight in 1 stretch(es); a verdict needs 50 s: fly a 54 s "
+    assert result.evidence is not None and result.evidence.segments == 24 and not result.evidence.enough
+    assert result.reason == ("only 48 s of steady flight in 1 stretch(es); a verdict needs 50 s: fly a 54 s "
                              "hover in POSHOLD or LOITER")
 
 
@@ -62,14 +62,15 @@ def test_telemetry_and_short_logs_say_what_is_missing() -> None:
 
 
 def test_evidence_is_pooled_over_the_steady_stretches_of_a_flight() -> None:
-    """The healthy octo flight has no stretch of 16 s, only shorter ones: together they make a score."""
-    octo = read_log(realdata_path("octo/octo_healthy_02.BIN"))
+    """The cut octo flight, flown by hand, has no steady stretch of 16 s, only shorter ones: together
+    they make a score."""
+    octo = read_log(realdata_path("octo/octo_cut35mm_07.BIN"))
     baseline = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))])  # any 25 Hz one
     windows = hover_windows(octo, baseline.config.hover)
     assert max(w.duration_s for w in windows) < 16.0 < sum(w.duration_s for w in windows)
     result = analyze_flight(octo, baseline)
-    assert result.evidence is not None and result.evidence.windows == len(windows) >= 4
-    assert result.evidence.used_s >= 48.0 and result.axes and result.verdict != "unknown"
+    assert result.evidence is not None and result.evidence.windows == len(windows) == 3
+    assert result.evidence.used_s >= 16.0 and result.axes and result.verdict != "unknown"
 
 
 def test_a_thin_baseline_reports_a_fault_as_suspect_and_says_why() -> None:
