@@ -28,6 +28,7 @@ from labelled import Airframe, real_airframes, sim_airframe
 
 from app.analysis.baseline import pooled_between
 from app.analysis.pipeline import AnalysisConfig, Baseline, FlightResult, analyze_flight, build_baseline
+from app.analysis.prior import PRIOR_MARGIN
 from app.analysis.segments import AXES
 from app.analysis.verdict import flight_verdict
 from app.errors import AnalysisError
@@ -42,14 +43,14 @@ class Scoring:
     result: FlightResult
     engine: Baseline
 
-    def deviation(self, axis: str, prior_scale: float = 1.0) -> float:
+    def deviation(self, axis: str, prior_scale: float = PRIOR_MARGIN) -> float:
         score = self.result.axes.get(axis)
         if score is None:
             return math.nan
         ref = _rescaled(self.engine, axis, prior_scale)
         return (ref.healthy_mean - score.similarity) / ref.flight_std(score.segments / self.engine.group_size)
 
-    def verdict(self, prior_scale: float = 1.0, k_suspect: float | None = None,
+    def verdict(self, prior_scale: float = PRIOR_MARGIN, k_suspect: float | None = None,
                 k_fault: float | None = None, thin: bool | None = None) -> str:
         """The verdict under another prior and other limits; ``thin=False`` lifts the thin-baseline cap."""
         if not self.result.axes:
@@ -68,8 +69,9 @@ REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"
 def _rescaled(engine: Baseline, axis: str, prior_scale: float, k_suspect: float | None = None,
               k_fault: float | None = None):  # noqa: ANN202 - an AxisBaseline
     ref = engine.axes[axis]
-    between = pooled_between(ref.between_prior * prior_scale, ref.between_measured, ref.flights,
-                             engine.config.prior_weight)
+    # prior_scale is relative to the measured prior; the shipped one is PRIOR_MARGIN times that
+    prior = ref.between_prior * prior_scale / PRIOR_MARGIN
+    between = pooled_between(prior, ref.between_measured, ref.flights, engine.config.prior_weight)
     return replace(ref, between_std=between, k_suspect=k_suspect or ref.k_suspect,
                    k_fault=k_fault or ref.k_fault)
 
@@ -156,27 +158,26 @@ def detail_table(scorings: list[Scoring]) -> None:
 
 
 def grid_table(scorings: list[Scoring]) -> None:
-    """Real and simulated airframes apart: the simulated damage at 25 Hz is invisible by construction."""
+    """Real and simulated airframes apart (the simulated damage at 25 Hz is invisible by construction),
+    and the airframe with the largest share of healthy scorings called suspect."""
     real = [s for s in scorings if not s.airframe.startswith("sim")]
     sim = [s for s in scorings if s.airframe.startswith("sim")]
-    print("| prior x | k suspect | k fault | thin caps fault | real: healthy fault | real: healthy suspect "
-          "| real: damaged flagged | real: damaged fault | sim: healthy fault / suspect "
+    frames = sorted({s.airframe for s in scorings})
+    print("| prior x | suspect d > | real: healthy fault (without the thin rule) | real: healthy suspect "
+          "| worst airframe: healthy suspect | real: damaged flagged | sim: healthy suspect "
           "| sim: damaged flagged |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    grid = itertools.product((0.5, 0.75, 1.0, 1.5), (1.5, 2.0, 2.5), (3.0, 4.0), (True, False))
-    for scale, ks, kf, thin in grid:
-        kw: dict[str, float | bool] = {"prior_scale": scale, "k_suspect": ks, "k_fault": kf}
-        if not thin:
-            kw["thin"] = False
-        r, m = counts(real, **kw), counts(sim, **kw) if sim else None
-        simcells = "- | -"
-        if m:
-            simcells = (f"{m['h_fault']} / {_pct(m['h_suspect'], m['healthy'])} "
-                        f"| {_pct(m['d_flagged'], m['damaged'])}")
-        print(f"| {scale:g} | {ks:g} | {kf:g} | {'yes' if thin else 'no'} | {r['h_fault']} "
-              f"| {_pct(r['h_suspect'], r['healthy'])} | {_pct(r['d_flagged'], r['damaged'])} "
-              f"| {r['d_fault']} "
-              f"| {simcells} |")
+    print("|---|---|---|---|---|---|---|---|")
+    for scale, ks in itertools.product((0.75, 1.0, 1.25, 1.5), (1.5, 1.75, 2.0, 2.5)):
+        kw: dict[str, float | bool] = {"prior_scale": scale, "k_suspect": ks}
+        r, m = counts(real, **kw), counts(sim, **kw)
+        uncapped = counts(real, **kw, thin=False)["h_fault"]
+        shares = {f: counts([s for s in scorings if s.airframe == f], **kw) for f in frames}
+        worst = max((f for f in frames if shares[f]["healthy"]),
+                    key=lambda f: shares[f]["h_suspect"] / shares[f]["healthy"])
+        w = shares[worst]
+        print(f"| {scale:g} | {ks:g} | {r['h_fault']} ({uncapped}) | {_pct(r['h_suspect'], r['healthy'])} "
+              f"| {worst}: {_pct(w['h_suspect'], w['healthy'])} | {_pct(r['d_flagged'], r['damaged'])} "
+              f"| {_pct(m['h_suspect'], m['healthy'])} | {_pct(m['d_flagged'], m['damaged'])} |")
 
 
 HOVER_VARIANTS = {

@@ -39,7 +39,7 @@ class AnalysisConfig:
     prior_weight: float = 2.0  # the prior counts as this many degrees of freedom of a measured spread
     thin_below_flights: int = 3  # a baseline of fewer flights can call a flight suspect, never fault
     k_fault: float = 3.0
-    k_suspect: float = 2.0
+    k_suspect: float = 1.5  # with the prior's margin: chosen on the leave-flights-out grid (docs/method.md)
     # Image size follows the dots one group draws, so every pixel gets about this many: 20 px for 16 s at
     # 25 Hz, finer at higher rates (up to max_image_px), where 20 px saturates. None: sdp.image_px as is.
     dots_per_pixel: float | None = 12.0

@@ -16,6 +16,7 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
+    text,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
@@ -148,6 +149,8 @@ class Baseline(Base):
     params: Mapped[dict[str, Any]]
     stats: Mapped[dict[str, Any]]  # per axis: healthy_mean, healthy_std, threshold
     reference: Mapped[dict[str, Any]]  # everything needed to score against it again
+    # what the engine says of the baseline beyond its numbers: {"strength": Baseline.strength()}
+    details: Mapped[dict[str, Any]] = mapped_column(default=dict, server_default=text("'{}'"))
 
     airframe: Mapped[Airframe] = relationship(back_populates="baselines")
     sources: Mapped[list[BaselineLog]] = relationship(cascade="all, delete-orphan")
@@ -175,6 +178,8 @@ class Analysis(Base):
     reason: Mapped[str] = mapped_column(Text)
     stream: Mapped[str | None] = mapped_column(String(64))
     hover_windows: Mapped[list[Any]]
+    # the analyze --json additions: evidence, second_opinion, suspect_rotor ({} for older rows)
+    details: Mapped[dict[str, Any]] = mapped_column(default=dict, server_default=text("'{}'"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
     log: Mapped[FlightLog] = relationship(back_populates="analyses")

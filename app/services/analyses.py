@@ -8,6 +8,7 @@ import logging
 import re
 import secrets
 from pathlib import Path
+from typing import Any
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
@@ -17,10 +18,11 @@ from app.analysis.pipeline import Baseline as EngineBaseline
 from app.analysis.pipeline import FlightResult, analyze_flight
 from app.analysis.render import render_axis_png
 from app.analysis.stored import baseline_from_dict
+from app.analyze import second_opinion_dict, suspect_rotor
 from app.config import Settings
 from app.db.engine import begin_write
 from app.db.models import Airframe, Analysis, AxisResult, Baseline, FlightLog, Job
-from app.errors import LogFormatError
+from app.errors import AnalysisError, LogFormatError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
 from app.services import airframes, jobs
@@ -57,14 +59,23 @@ def _identify(session: Session, row: FlightLog, flight: ParsedLog) -> None:
     session.flush()
 
 
-def _active_baseline(session: Session,
-                     airframe_id: int | None) -> tuple[Baseline | None, EngineBaseline | None]:
+def _active_baseline(session: Session, airframe_id: int | None) -> Baseline | None:
     if airframe_id is None:
-        return None, None
-    stored = session.scalar(select(Baseline).where(Baseline.airframe_id == airframe_id, Baseline.active))
+        return None
+    return session.scalar(select(Baseline).where(Baseline.airframe_id == airframe_id, Baseline.active))
+
+
+def _engine_baseline(stored: Baseline | None) -> EngineBaseline | None:
+    """The stored baseline as the engine scores with it; PermanentJobError for one this engine refuses
+    (built by another engine version): retrying cannot help, setting the baseline again does."""
     if stored is None:
-        return None, None
-    return stored, baseline_from_dict(stored.reference)
+        return None
+    try:
+        return baseline_from_dict(stored.reference)
+    except AnalysisError as err:
+        raise PermanentJobError(f"baseline {stored.id} of this airframe cannot be used: {err}; set it "
+                                "again on the airframe's page (the same healthy flights will do), and "
+                                "every flight of the airframe is scored again") from None
 
 
 def _images(settings: Settings, log_id: int, result: FlightResult,
@@ -83,7 +94,8 @@ def _images(settings: Settings, log_id: int, result: FlightResult,
 def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, worker: str) -> bool:
     """Analyse the log of a claimed job; False when the job was taken over meanwhile (nothing stored).
 
-    PermanentJobError for a log that cannot be read; other errors are worth a retry.
+    PermanentJobError for a log that cannot be read, or an active baseline this engine refuses (built
+    by another engine version); other errors are worth a retry.
     """
     with factory() as session:
         job = session.get(Job, job_id)
@@ -102,20 +114,44 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
         if row is None:
             return False  # deleted meanwhile
         _identify(session, row, flight)
-        stored, baseline = _active_baseline(session, row.airframe_id)
+        stored = _active_baseline(session, row.airframe_id)
         airframe_id = row.airframe_id
-        session.commit()
+        session.commit()  # the airframe is kept even when its baseline is refused below
+    baseline = _engine_baseline(stored)
     result = analyze_flight(flight, baseline) if baseline is not None else None
     images = _images(settings, log_id, result, baseline) if result and baseline and result.axes else {}
+    try:
+        analysis = _analysis_row(log_id, stored, baseline, result, airframe_id, images)
+    except Exception:
+        _remove(settings, images)
+        raise
     with factory() as session:
         if not jobs.finish(session=session, job_id=job_id, worker=worker):
             session.rollback()
-            for relative in images.values():
-                (settings.data_dir / relative).unlink(missing_ok=True)
+            _remove(settings, images)
             return False
-        session.add(_analysis_row(log_id, stored, baseline, result, airframe_id, images))
+        session.add(analysis)
         session.commit()
     return True
+
+
+def _remove(settings: Settings, images: dict[str, str]) -> None:
+    for relative in images.values():
+        (settings.data_dir / relative).unlink(missing_ok=True)
+
+
+def _details(result: FlightResult) -> dict[str, Any]:
+    """What ``analyze --json`` adds to a flight beyond its scores: the steady flight the score rests on
+    (also for a flight too short to score: it tells what was missing), the second opinion of motor
+    outputs, VIBE and accel level, and the rotor to inspect first (only for a suspect or fault)."""
+    try:
+        second = second_opinion_dict(result.second)
+    except AnalysisError:  # a non-finite signal: the opinion is left out, the snowflake verdict stands
+        log.warning("%s: the second opinion held a non-finite value; not stored", result.file)
+        second = None
+    return {"evidence": result.evidence.as_dict() if result.evidence is not None else None,
+            "second_opinion": second,
+            "suspect_rotor": suspect_rotor(result) if second is not None else None}
 
 
 def _analysis_row(log_id: int, stored: Baseline | None, baseline: EngineBaseline | None,
@@ -125,12 +161,13 @@ def _analysis_row(log_id: int, stored: Baseline | None, baseline: EngineBaseline
                if airframe_id is not None else
                "the log names no flight controller board and no airframe was given at upload")
         return Analysis(log_id=log_id, baseline_id=None, engine_version=ENGINE_VERSION, params={},
-                        status="no_baseline", verdict="unknown", reason=why, stream=None, hover_windows=[])
+                        status="no_baseline", verdict="unknown", reason=why, stream=None, hover_windows=[],
+                        details={})
     windows = [{"start_s": w.start_s, "end_s": w.end_s, "reason": w.reason} for w in result.windows]
     row = Analysis(log_id=log_id, baseline_id=stored.id if stored else None, engine_version=ENGINE_VERSION,
                    params=baseline.config.as_dict(),
                    status="ok" if result.axes else "no_hover", verdict=result.verdict, reason=result.reason,
-                   stream=result.stream, hover_windows=windows)
+                   stream=result.stream, hover_windows=windows, details=_details(result))
     row.axes = [AxisResult(axis=axis, similarity=score.similarity, threshold=score.threshold,
                            suspect_below=score.suspect_below, verdict=score.verdict,
                            image_path=images.get(axis))

@@ -57,7 +57,8 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
         except LogFormatError as err:
             raise InputError(f"log {row.id} cannot be a baseline: {err}") from None
     engine = build_baseline(parsed)
-    stats = baseline_dict(engine)["axes"]
+    described = baseline_dict(engine)
+    stats, strength = described["axes"], described["strength"]
     # a fresh, writing transaction, and the flights read again: one may have been deleted, or the
     # airframe merged into another, while the baseline was built
     begin_write(session)
@@ -66,7 +67,7 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
                     .values(active=False))
     stored = Baseline(airframe_id=airframe.id, note=note.strip(), created_by=actor, active=True,
                       engine_version=ENGINE_VERSION, params=engine.config.as_dict(), stats=stats,
-                      reference=baseline_to_dict(engine))
+                      reference=baseline_to_dict(engine), details={"strength": strength})
     stored.sources = [BaselineLog(log_id=r.id) for r in rows]
     session.add(stored)
     # a running job may still score against the old baseline: only a queued one is up to date

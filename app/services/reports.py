@@ -35,13 +35,15 @@ def baseline_document(baseline: Baseline | None) -> dict[str, Any] | None:
         return None
     sources = sorted(baseline.sources, key=lambda s: s.log_id)
     return {"id": baseline.id, "files": [s.log.original_name for s in sources],
-            "log_ids": [s.log_id for s in sources], "note": baseline.note, "axes": baseline.stats}
+            "log_ids": [s.log_id for s in sources], "note": baseline.note, "axes": baseline.stats,
+            "strength": (baseline.details or {}).get("strength")}  # None: built before engine 0.3
 
 
 def analysis_document(analysis: Analysis, file_name: str, baseline: Baseline | None) -> dict[str, Any]:
     """The flight's analysis as ``analyze --json`` gives one flight, plus ``engine`` and ``baseline``."""
     # "no_baseline" extends the analyze --json statuses: the service can hold a flight it cannot score yet
     status = analysis.status if analysis.status in ("ok", "no_hover", "no_baseline") else "no_hover"
+    details = analysis.details or {}
     return {
         "engine": engine_document(analysis),
         "baseline": baseline_document(baseline),
@@ -53,6 +55,10 @@ def analysis_document(analysis: Analysis, file_name: str, baseline: Baseline | N
                  for a in analysis.axes},
         "verdict": analysis.verdict,
         "reason": analysis.reason,
+        # engine 0.3 on; None for a flight not scored, and for rows stored before
+        "evidence": details.get("evidence"),
+        "second_opinion": details.get("second_opinion"),
+        "suspect_rotor": details.get("suspect_rotor"),
     }
 
 

@@ -11,6 +11,7 @@ from typing import Annotated
 from fastapi import APIRouter, Form, Query, Request
 from fastapi.responses import Response
 
+from app.analysis import ENGINE_VERSION
 from app.analysis.render import HEIGHT_PX, WIDTH_PX
 from app.errors import AuthError
 from app.services import history, users
@@ -63,7 +64,7 @@ def airframe(request: Request, session: SessionDep, principal: ViewerDep, airfra
     record = history.history(session=session, airframe_id=airframe_id)
     others = [(i, n) for i, n in history.airframe_names(session=session) if i != airframe_id]
     return page(request, "airframe.html", principal, history=record, chart=similarity_chart(record),
-                has_active=any(b.active for b in record.baselines),
+                has_active=any(b.active for b in record.baselines), engine_version=ENGINE_VERSION,
                 candidates=[f for f in record.flights if f.status == "done"], others=others)
 
 

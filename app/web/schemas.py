@@ -40,6 +40,22 @@ class AxisStats(BaseModel):
     threshold: float
 
 
+class BaselineStrength(BaseModel):
+    """How far a baseline can be trusted, and what would make it stronger."""
+
+    flights: int = Field(description="baseline flights that gave steady (hover) segments")
+    thin: bool = Field(description="too few flights to confirm a fault: a flight it judges damaged is "
+                                   "at most suspect")
+    between_flight_std: dict[Axis, float] = Field(
+        description="the spread of similarity expected between healthy flights, per axis, that the "
+                    "thresholds allow for")
+    between_flight_measured: dict[Axis, float | None] | None = Field(
+        description="that spread as measured between the baseline's own flights, per axis; null when "
+                    "the baseline has too few flights to measure it")
+    advice: str | None = Field(description="what to do about a thin baseline, in words; null when it is "
+                                           "not thin")
+
+
 class BaselineRef(BaseModel):
     """The baseline an analysis was scored against (it may have been replaced since)."""
 
@@ -48,6 +64,7 @@ class BaselineRef(BaseModel):
     log_ids: list[int]
     note: str
     axes: dict[Axis, AxisStats]
+    strength: BaselineStrength | None = Field(description="null for a baseline set before engine 0.3")
 
 
 class HoverWindow(BaseModel):
@@ -59,6 +76,40 @@ class AxisScore(BaseModel):
     similarity: float = Field(description="Pearson r of the binary matrices, in [0, 1]")
     threshold: float
     verdict: Literal["healthy", "suspect", "fault"]
+
+
+class Evidence(BaseModel):
+    """How much steady flight the score rests on, and how much a score needs."""
+
+    steady_s: float = Field(description="seconds of steady flight in the hover windows")
+    windows: int = Field(description="steady stretches (hover windows) found")
+    segments: int = Field(description="2 s segments scored, from all stretches together")
+    used_s: float = Field(description="seconds of steady flight the score was drawn from")
+    needed_s: float = Field(description="seconds of steady flight a score needs at least")
+
+
+class Signal(BaseModel):
+    """One signal of the second opinion, measured against the same airframe's baseline."""
+
+    name: Literal["motor_outputs", "vibe", "accel_level"]
+    value: float | None = Field(description="motor_outputs: the hottest motor's share change (%); vibe, "
+                                            "accel_level: the largest per-axis ratio to the baseline; "
+                                            "null without data")
+    baseline: float | None = Field(description="the baseline's level there: that motor's share, VIBE or "
+                                               "accel spread (m/s^2); null without data")
+    says: Literal["damage", "healthy", "no_data"]
+    text: str = Field(description="the signal in words, with its numbers")
+
+
+class SecondOpinion(BaseModel):
+    """What motor outputs, VIBE and accel level say: shown next to the snowflake verdict, never
+    overriding it."""
+
+    signals: list[Signal]
+    suspect_rotor: int | None = Field(description="the motor (ArduPilot numbering, from 1) whose output "
+                                                  "rose most, once it stands out; named whatever the "
+                                                  "verdict")
+    rotor_text: str = Field(description="why that motor, or why none can be named")
 
 
 class FlightAnalysis(BaseModel):
@@ -73,6 +124,13 @@ class FlightAnalysis(BaseModel):
     axes: dict[Axis, AxisScore]
     verdict: Verdict
     reason: str
+    evidence: Evidence | None = Field(description="the steady flight the score rests on (also for a flight "
+                                                  "with too little of it); null when the flight was not "
+                                                  "scored, and for analyses before engine 0.3")
+    second_opinion: SecondOpinion | None = Field(description="null when the flight was not scored, and "
+                                                             "for analyses before engine 0.3")
+    suspect_rotor: int | None = Field(description="the motor to inspect first, only when the verdict is "
+                                                  "suspect or fault and one motor stands out")
 
 
 class LogRef(BaseModel):
@@ -134,6 +192,7 @@ class AirframeHistoryOut(BaseModel):
 class BaselineOut(BaselineEvent):
     airframe_id: int
     axes: dict[Axis, AxisStats]
+    strength: BaselineStrength | None = Field(description="null for a baseline set before engine 0.3")
 
 
 class BaselineIn(_In):

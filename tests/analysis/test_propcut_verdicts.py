@@ -1,11 +1,12 @@
 """The shipped defaults on the labelled real quad (realdata/propcut), with every baseline of one or two
 of its healthy flights, as bench/evaluation.py scores them.
 
-What holds: no healthy flight is ever a fault, at most one healthy scoring in nine is suspect, and
-against a baseline of hovers (good_prop_hover_2, or both hovers) every cut propeller is flagged. What
-does not: the healthy straight-line flight looks like the cut flights (less vibration, more throttle),
-so against baselines that hold it, and against good_prop_hover_1 alone (whose own spread is wide), the
-cuts mostly pass; docs/method.md has the numbers.
+What holds: no healthy flight is ever a fault, at most one healthy scoring in nine is suspect, against
+good_prop_hover_2 and against both hovers every cut propeller is flagged, and against good_prop_hover_1
+alone the 25 mm straight-line flight is.
+What does not: the healthy straight-line flight looks like the cut flights (less vibration, more
+throttle), so against baselines that hold it, and against good_prop_hover_1 alone (whose own spread is
+wide), the cuts mostly pass; docs/method.md has the numbers.
 """
 
 from __future__ import annotations
@@ -49,10 +50,13 @@ def test_no_healthy_flight_is_a_fault_with_any_baseline_of_one_or_two_flights() 
 
 
 @pytest.mark.realdata
-@pytest.mark.parametrize("names", [("good_prop_hover_2",), ("good_prop_hover_1", "good_prop_hover_2")],
-                         ids=["hover2", "both_hovers"])
-def test_every_cut_propeller_is_flagged_against_a_baseline_of_hovers(names: tuple[str, ...]) -> None:
-    for cut in CUTS:
+@pytest.mark.parametrize(("names", "cuts"), [(("good_prop_hover_2",), CUTS),
+                                             (("good_prop_hover_1", "good_prop_hover_2"), CUTS),
+                                             (("good_prop_hover_1",), CUTS[4:])],
+                         ids=["hover2", "both_hovers", "hover1"])
+def test_the_cut_propellers_are_flagged_against_a_baseline_of_hovers(names: tuple[str, ...],
+                                                                       cuts: tuple[str, ...]) -> None:
+    for cut in cuts:
         result = _score(names, cut)
         # a baseline of fewer than three flights is thin: suspect at most, and the reason says why
         assert result.verdict == "suspect", (cut, result.reason)

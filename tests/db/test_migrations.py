@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
+
+from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 from alembic.script import ScriptDirectory
-from sqlalchemy import Engine, inspect
+from sqlalchemy import Engine, inspect, text
+from sqlalchemy.orm import Session
 
 from app.db.migrate import alembic_config, upgrade
-from app.db.models import Base
+from app.db.models import Analysis, Base, Baseline
 
 
 def test_the_revision_chain_is_linear() -> None:
@@ -37,3 +41,40 @@ def test_upgrading_twice_changes_nothing(empty_engine: Engine) -> None:
     upgrade(empty_engine)
     with empty_engine.connect() as conn:
         assert MigrationContext.configure(conn).get_current_revision() is not None
+
+
+DETAILS = "f6cc73350ec0"  # analyses.details and baselines.details
+
+
+def _columns(engine: Engine, table: str) -> set[str]:
+    return {c["name"] for c in inspect(engine).get_columns(table)}
+
+
+def test_the_details_columns_give_rows_stored_before_them_an_empty_dict(empty_engine: Engine) -> None:
+    before = ScriptDirectory.from_config(alembic_config("sqlite://")).get_revision(DETAILS).down_revision
+    assert isinstance(before, str)
+    upgrade(empty_engine, before)
+    now = datetime.now(UTC)
+    with empty_engine.begin() as conn:  # rows as the release before stored them
+        conn.execute(text("INSERT INTO airframes (id, name, notes, created_at) VALUES (1, 'Quad', '', :t)"),
+                     {"t": now})
+        conn.execute(text("INSERT INTO flight_logs (id, sha256, original_name, size_bytes, format, "
+                          "uploaded_at) VALUES (1, :sha, 'a.bin', 1, 'dataflash-bin', :t)"),
+                     {"sha": "0" * 64, "t": now})
+        conn.execute(text("INSERT INTO baselines (id, airframe_id, note, created_at, active, engine_version, "
+                          "params, stats, reference) VALUES (1, 1, '', :t, :yes, '0.2', '{}', '{}', '{}')"),
+                     {"t": now, "yes": True})
+        conn.execute(text("INSERT INTO analyses (id, log_id, baseline_id, engine_version, params, status, "
+                          "verdict, reason, hover_windows, created_at) VALUES (1, 1, 1, '0.2', '{}', 'ok', "
+                          "'healthy', 'fine', '[]', :t)"), {"t": now})
+    upgrade(empty_engine)
+    with Session(empty_engine) as session:
+        assert session.get_one(Analysis, 1).details == {}
+        assert session.get_one(Baseline, 1).details == {}
+
+    config = alembic_config(empty_engine.url.render_as_string(hide_password=False))
+    with empty_engine.begin() as conn:
+        config.attributes["connection"] = conn
+        command.downgrade(config, "-1")
+    assert "details" not in _columns(empty_engine, "analyses") | _columns(empty_engine, "baselines")
+    assert "reason" in _columns(empty_engine, "analyses")

@@ -23,7 +23,7 @@ from app.services.ingest import ingest_upload
 from app.storage import blob_path
 from tests.db.conftest import empty_engine  # noqa: F401 - the engine fixture over sqlite and postgresql
 
-GOOD = "propcut/good_prop_hover_1.BIN"
+GOOD = "propcut/good_prop_hover_2.BIN"
 CUT = "propcut/25_mm_cut_hover_1.BIN"
 
 

@@ -17,7 +17,7 @@ from app.worker import run_worker
 from tests.conftest import realdata_path
 from tests.services.conftest import GOOD, block_blob, ingest_file, restore_blob
 
-GOOD_2 = "propcut/good_prop_hover_2.BIN"
+GOOD_2 = "propcut/good_prop_hover_1.BIN"
 
 
 @pytest.mark.realdata

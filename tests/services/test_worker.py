@@ -7,12 +7,16 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from datetime import timedelta
+from pathlib import Path
+from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
+from app.analysis import ENGINE_VERSION
 from app.config import Settings
 from app.db.models import FlightLog, Job, utcnow
 from app.services import baselines
+from app.sim.simulator import FlightOptions, simulate_flight
 from app.worker import run_worker
 from tests.conftest import PROPCUT_BINARIES, realdata_path
 from tests.services.conftest import (
@@ -148,3 +152,70 @@ def test_a_job_running_when_the_stop_comes_may_finish_within_the_grace_period(
     job = latest_job(factory, log_id)
     assert (job.status, job.attempts) == ("done", 1)
     assert len(analyses_of(factory, log_id)) == 1
+
+
+def simulated(folder: Path, name: str, **options: Any) -> Path:
+    """A simulated DataFlash log of the default airframe (one board for every flight)."""
+    path = folder / name
+    simulate_flight(path, FlightOptions(**options))
+    return path
+
+
+def test_an_analysis_keeps_what_its_verdict_rests_on_and_a_baseline_its_strength(
+        factory: sessionmaker[Session], settings: Settings, tmp_path: Path) -> None:
+    good = ingest_file(factory, settings, simulated(tmp_path, "good.bin"))
+    short = ingest_file(factory, settings, simulated(tmp_path, "short.bin", seed=4, duration_s=49.0))
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    assert [analyses_of(factory, i)[0].details for i in (good, short)] == [{}, {}]  # no baseline: nothing
+    with factory() as session:
+        airframe_id = session.get_one(FlightLog, good).airframe_id
+        assert airframe_id is not None
+        stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
+                                        log_ids=[good], note="", actor="tests")
+        assert set(stored.details) == {"strength"}
+        strength = stored.details["strength"]
+        assert (strength["flights"], strength["thin"]) == (1, True) and "two more" in strength["advice"]
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+
+    scored = analyses_of(factory, good)[-1]
+    assert (scored.status, scored.verdict) == ("ok", "healthy")
+    assert set(scored.details) == {"evidence", "second_opinion", "suspect_rotor"}
+    evidence = scored.details["evidence"]
+    assert evidence["used_s"] >= evidence["needed_s"] and evidence["windows"] == 1
+    second = scored.details["second_opinion"]
+    assert [s["name"] for s in second["signals"]] == ["motor_outputs", "vibe", "accel_level"]
+    assert {s["says"] for s in second["signals"]} == {"healthy"}  # the baseline's own flight
+    assert scored.details["suspect_rotor"] is None  # a rotor is named only for a suspect or a fault
+
+    unscored = analyses_of(factory, short)[-1]
+    assert (unscored.status, unscored.verdict, unscored.axes) == ("no_hover", "unknown", [])
+    assert unscored.details["evidence"]["used_s"] < unscored.details["evidence"]["needed_s"]
+    assert unscored.details["second_opinion"] is None and unscored.details["suspect_rotor"] is None
+
+
+def test_a_baseline_of_another_engine_fails_its_jobs_at_once_with_what_to_do(
+        factory: sessionmaker[Session], settings: Settings, tmp_path: Path) -> None:
+    good = ingest_file(factory, settings, simulated(tmp_path, "good.bin"))
+    assert run_worker(settings, idle_exit=True, factory=factory) == 1
+    with factory() as session:
+        airframe_id = session.get_one(FlightLog, good).airframe_id
+        assert airframe_id is not None
+        stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
+                                        log_ids=[good], note="", actor="tests")
+        stored.reference = {**stored.reference, "engine": "0.2"}  # as an engine 0.2 release stored it
+        session.commit()
+        baseline_id = stored.id
+    later = ingest_file(factory, settings, simulated(tmp_path, "later.bin", seed=2))
+    assert settings.job_max_attempts > 1
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2  # one attempt each
+    for log_id in (good, later):
+        job = latest_job(factory, log_id)
+        assert (job.status, job.attempts) == ("failed", 1)
+        assert job.last_error == (
+            f"baseline {baseline_id} of this airframe cannot be used: the baseline was built by engine 0.2, "
+            f"this is engine {ENGINE_VERSION}: build it again from its flights; set it again on the "
+            "airframe's page (the same healthy flights will do), and every flight of the airframe is "
+            "scored again")
+    with factory() as session:  # the flight still found its airframe, where the baseline is set again
+        assert session.get_one(FlightLog, later).airframe_id == airframe_id
+    assert len(analyses_of(factory, later)) == 0 and not list(settings.images_dir.glob("*/*.png"))

@@ -20,7 +20,7 @@ from tests.web.conftest import PASSWORD, Server
 from tests.web.pages_support import run_jobs
 
 CHROMIUM = Path("/usr/bin/chromium")  # Debian's package; Playwright downloads no browser here
-GOOD, CUT = "propcut/good_prop_hover_1.BIN", "propcut/25_mm_cut_hover_1.BIN"
+GOOD, CUT = "propcut/good_prop_hover_2.BIN", "propcut/25_mm_cut_hover_1.BIN"
 WAIT_MS = 30_000
 
 
@@ -104,7 +104,7 @@ def test_upload_two_files_and_open_the_analysed_flight(server: Server, tmp_path:
             log_row.locator("a.result").click()
             page.wait_for_url(re.compile(r"/flights/\d+$"))
             page.wait_for_load_state("load")
-            expect(page.locator("#verdict .badge").first).to_have_attribute("data-verdict", "fault")
+            expect(page.locator("#verdict .badge").first).to_have_attribute("data-verdict", "suspect")
             widths = page.eval_on_selector_all(".snowflakes img", "imgs => imgs.map(i => i.naturalWidth)")
             assert len(widths) == 3 and all(w > 0 for w in widths), widths
             shot = tmp_path / "flight.png"

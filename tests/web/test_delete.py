@@ -10,7 +10,7 @@ from tests.web.api_support import problem, run_jobs, upload
 from tests.web.conftest import Server
 from tests.web.pages_support import Browsers, logged_in, one, page_csrf, soup
 
-HEALTHY = "propcut/good_prop_hover_1.BIN"
+HEALTHY = "propcut/good_prop_hover_2.BIN"
 CUT = "propcut/25_mm_cut_hover_1.BIN"
 
 

@@ -15,8 +15,8 @@ from bs4 import BeautifulSoup
 from sqlalchemy import func, select
 
 from app.db.engine import session_scope
-from app.db.models import Airframe, ApiToken, FlightLog, User
-from app.services import audit
+from app.db.models import Airframe, ApiToken, Baseline, FlightLog, Job, User
+from app.services import audit, baselines
 from tests.conftest import realdata_path
 from tests.web.conftest import PASSWORD, Server
 from tests.web.pages_support import (
@@ -32,7 +32,7 @@ from tests.web.pages_support import (
     upload_form,
 )
 
-GOOD, CUT = "propcut/good_prop_hover_1.BIN", "propcut/25_mm_cut_hover_1.BIN"
+GOOD, CUT = "propcut/good_prop_hover_2.BIN", "propcut/25_mm_cut_hover_1.BIN"
 NOTE = '<script>alert("note")</script> new props & balanced'
 HOSTILE = '<img src=x onerror="alert(1)">"\'<b>'
 NOT_A_LOG = b"flight notes: props changed on Tuesday\n"
@@ -43,7 +43,7 @@ def verdicts(page: BeautifulSoup, selector: str) -> list[str]:
 
 
 @pytest.mark.realdata
-def test_a_baseline_set_on_the_page_turns_a_cut_prop_into_a_fault(any_server: Server,
+def test_a_baseline_set_on_the_page_flags_a_cut_prop(any_server: Server,
                                                                   browsers: Browsers) -> None:
     good, cut = realdata_path(GOOD), realdata_path(CUT)
     crew = logged_in(any_server, browsers, "maintainer", "mo")
@@ -84,7 +84,8 @@ def test_a_baseline_set_on_the_page_turns_a_cut_prop_into_a_fault(any_server: Se
     assert [a.get_text() for a in baseline.select(".sources a")] == [good.name]
     assert "mo" in baseline.get_text()
     rows = {text(r, ".file"): r for r in after.select("table.history tbody tr")}
-    assert verdicts(rows[cut.name], "td") == ["fault"] and verdicts(rows[good.name], "td") == ["healthy"]
+    # a baseline of one flight is thin: it raises a suspicion, never a fault
+    assert verdicts(rows[cut.name], "td") == ["suspect"] and verdicts(rows[good.name], "td") == ["healthy"]
     for r in rows.values():
         cells = r.select("td.axis")
         assert [c["data-axis"] for c in cells] == ["x", "y", "z"]
@@ -98,7 +99,7 @@ def test_a_baseline_set_on_the_page_turns_a_cut_prop_into_a_fault(any_server: Se
     cut_id = str(rows[cut.name]["data-log-id"])
     flight = soup(crew.get(f"/flights/{cut_id}"))
     assert not flight.select("meta[http-equiv=refresh]")
-    assert verdicts(flight, "#verdict h2") == ["fault"] and text(flight, "#verdict .reason")
+    assert verdicts(flight, "#verdict h2") == ["suspect"] and text(flight, "#verdict .reason")
     figures = flight.select(".snowflakes figure")
     assert [f["data-axis"] for f in figures] == ["x", "y", "z"]
     for figure in figures:
@@ -119,8 +120,8 @@ def test_a_baseline_set_on_the_page_turns_a_cut_prop_into_a_fault(any_server: Se
 
     fleet = soup(crew.get("/"))
     row = one(fleet, "#fleet tbody tr")
-    assert verdicts(row, ".verdict") == ["fault"] and text(row, ".baseline") == "yes"
-    assert sorted(str(m["data-verdict"]) for m in row.select(".trend .mini")) == ["fault", "healthy"]
+    assert verdicts(row, ".verdict") == ["suspect"] and text(row, ".baseline") == "yes"
+    assert sorted(str(m["data-verdict"]) for m in row.select(".trend .mini")) == ["healthy", "suspect"]
 
 
 def test_the_upload_form_works_without_javascript(server: Server, browsers: Browsers,
@@ -310,3 +311,96 @@ def test_the_forms_of_maintainers_and_admins_work_while_a_worker_commits(server:
         assert [a.name for a in session.scalars(select(Airframe))] == ["Quad A7"]
         assert len(session.scalars(select(ApiToken).where(ApiToken.revoked_at.is_not(None))).all()) == 8
         assert session.scalar(select(func.count()).select_from(User)) == 10
+
+
+def test_a_flight_page_tells_what_the_verdict_rests_on(server: Server, browsers: Browsers,
+                                                      sim_log: Callable[..., Path]) -> None:
+    # simulated logs of one airframe: a healthy flight made the baseline (one flight: a thin one), a flight
+    # with an imbalanced rotor, one flown over two stretches, and one too short to judge
+    crew = logged_in(server, browsers, "maintainer")
+    logs = {"healthy.bin": sim_log(), "imbalanced.bin": sim_log(seed=3, imbalance_gmm=80.0, rotor=3),
+            "two_hovers.bin": sim_log(seed=5, translate=True), "short.bin": sim_log(seed=4, duration_s=49.0)}
+    assert upload_form(crew, *logs.items()).status_code == 303
+    assert run_jobs(server) == 4
+
+    unscored = soup(crew.get("/flights/1"))
+    assert "no baseline yet" in text(unscored, "#why-unknown .reason")
+    assert not unscored.select("#evidence") and not unscored.select("#second-opinion")
+    assert not unscored.select("#suspect-rotor") and not unscored.select("#thin-baseline")
+
+    airframe = str(one(unscored, ".summary a.airframe-link")["href"])
+    form = one(soup(crew.get(airframe)), "#baseline-form")
+    choices = {text(c.parent, ".file"): c["value"] for c in form.select("input[name=log_ids]")}
+    answer = crew.post(str(form["action"]), data={"log_ids": [choices["healthy.bin"]],
+                                                  "csrf_token": csrf_of(form)})
+    assert answer.status_code == 303
+    assert run_jobs(server) == 4
+    page = soup(crew.get(airframe))
+    rows = {text(r, ".file"): str(r["data-log-id"]) for r in page.select("table.history tbody tr")}
+    advice = ("The baseline is 1 flight: it can raise a suspicion but not confirm a fault; "
+              "add two more healthy flights of this airframe to it.")
+    assert text(page, "#baselines #thin-baseline") == "Thin baseline. " + advice
+
+    flight = soup(crew.get(f"/flights/{rows['imbalanced.bin']}"))
+    assert verdicts(flight, "#verdict h2") == ["suspect"]  # a thin baseline cannot confirm a fault
+    evidence = text(flight, "#verdict #evidence")
+    assert evidence.startswith("Based on ") and "s of steady flight in 1 stretch;" in evidence
+    assert "a verdict needs at least 16 s" in evidence
+    assert text(flight, "#verdict #thin-baseline") == "Thin baseline. " + advice
+    signals = flight.select("#second-opinion ul.signals li")
+    assert [s["data-signal"] for s in signals] == ["motor_outputs", "vibe", "accel_level"]
+    for signal in signals:
+        said = one(signal, ".opinion")
+        words = {"damage": "agrees", "healthy": "disagrees"}  # with a suspect verdict
+        assert said.get_text(strip=True) == words[str(signal["data-says"])] == said["data-opinion"]
+        assert text(signal, ".signal-name") and text(signal, ".signal-text")
+    assert text(signals[1], ".signal-text").startswith("VIBE ")
+    # the simulator drives its motors evenly: none stands out, and the page says why none is named
+    rotor = text(flight, "#verdict #suspect-rotor")
+    assert rotor.startswith("Which motor to inspect: No motor stands out")
+    assert not flight.select("[data-rotor]")
+
+    two = soup(crew.get(f"/flights/{rows['two_hovers.bin']}"))
+    assert verdicts(two, "#verdict h2") == ["healthy"] and not two.select("#suspect-rotor")
+    assert "s of steady flight in 2 stretches;" in text(two, "#evidence")
+    assert {s.get_text(strip=True) for s in two.select("#second-opinion .opinion")} == {"agrees"}
+
+    short = soup(crew.get(f"/flights/{rows['short.bin']}"))
+    assert verdicts(short, "#verdict h2") == ["unknown"]
+    why = text(short, "#verdict #why-unknown")
+    assert why.startswith("No verdict for this flight. Only 12 s of steady flight")
+    assert "fly a 20 s hover in POSHOLD or LOITER" in why
+    assert text(short, "#evidence").startswith("Usable steady flight: 12 s in 1 stretch;")
+    assert not short.select("#second-opinion") and not short.select("#suspect-rotor")
+    assert not short.select("#thin-baseline")  # nothing was judged against it
+
+
+def test_a_baseline_of_an_older_engine_fails_the_flight_once_and_says_what_to_do(
+        server: Server, browsers: Browsers, sim_log: Callable[..., Path]) -> None:
+    crew = logged_in(server, browsers, "maintainer")
+    assert upload_form(crew, ("healthy.bin", sim_log()), ("later.bin", sim_log(seed=2))).status_code == 303
+    assert run_jobs(server) == 2
+    with server.factory() as session:
+        airframe_id = session.get_one(FlightLog, 1).airframe_id
+        assert airframe_id is not None
+        baselines.set_baseline(session=session, settings=server.settings, airframe_id=airframe_id,
+                               log_ids=[1], note="", actor="tests")
+        stored = session.scalars(select(Baseline)).one()
+        stored.reference = {**stored.reference, "engine": "0.2"}  # as an engine 0.2 release stored it
+        stored.engine_version = "0.2"
+        session.commit()
+    assert run_jobs(server) == 2  # each job once: retrying cannot help
+    with server.factory() as session:
+        jobs = session.scalars(select(Job).where(Job.log_id == 2).order_by(Job.id)).all()
+        assert (jobs[-1].status, jobs[-1].attempts) == ("failed", 1)
+
+    flight = soup(crew.get("/flights/2"))
+    assert one(flight, ".summary .status")["data-status"] == "failed" and not flight.select("#verdict")
+    error = text(flight, "#failure pre")
+    assert "the baseline was built by engine 0.2, this is engine 0.3" in error
+    assert "set it again on the airframe's page" in error
+    assert one(flight, ".summary a.airframe-link")["href"] == f"/airframes/{airframe_id}"
+    api = crew.get("/api/v1/logs/2", headers={"Accept": "application/json"}).json()
+    assert api["status"] == "failed" and api["error"] == error and api["analysis"] is None
+    page = soup(crew.get(f"/airframes/{airframe_id}"))
+    assert "built by engine 0.2" in text(page, "#stale-baseline") and not page.select("#thin-baseline")

@@ -16,7 +16,7 @@ from tests.conftest import realdata_path
 from tests.web.api_support import run_jobs
 from tests.web.conftest import Server
 
-HEALTHY = "propcut/good_prop_hover_1.BIN"
+HEALTHY = "propcut/good_prop_hover_2.BIN"
 CUT = "propcut/25_mm_cut_hover_1.BIN"
 
 
@@ -46,7 +46,7 @@ def test_upload_wait_and_fail_on(worked: Server) -> None:
     first = upload(realdata_path(HEALTHY), "--url", worked.url, "--wait", token=token)
     assert first.returncode == 0, first.stderr
     verdict, name, url = first.stdout.split()[:3]
-    assert (verdict, name) == ("unknown", "good_prop_hover_1.BIN")  # no baseline yet
+    assert (verdict, name) == ("unknown", "good_prop_hover_2.BIN")  # no baseline yet
     log_id = int(url.rsplit("/", 1)[1])
     assert url == f"{worked.url}/flights/{log_id}"
 
@@ -60,7 +60,7 @@ def test_upload_wait_and_fail_on(worked: Server) -> None:
     cut = upload(realdata_path(CUT), "--url", worked.url, "--fail-on", "suspect", token=token)
     assert cut.returncode == 3, (cut.stdout, cut.stderr)
     line = cut.stdout.strip()
-    assert line.split()[:2] == ["fault", "25_mm_cut_hover_1.BIN"] and " z 0." in line
+    assert line.split()[:2] == ["suspect", "25_mm_cut_hover_1.BIN"] and " z 0." in line  # a thin baseline
 
     again = upload(realdata_path(HEALTHY), "--url", worked.url, "--fail-on", "fault", token=token)
     assert again.returncode == 0, again.stderr
