@@ -234,7 +234,8 @@ def main() -> None:
         by_frame[frame.name] = scorings
         for p in problems:
             print(f"- {frame.name}: {p}")
-    print(f"\nShipped defaults: prior {cfg.between_prior}, weight {cfg.prior_weight:g}, thin below "
+    prior = "/".join(f"{v:.2f}" for v in cfg.between_prior)
+    print(f"\nShipped defaults: prior {prior} (x within std), weight {cfg.prior_weight:g}, thin below "
           f"{cfg.thin_below_flights} flights, suspect d > {cfg.k_suspect:g}, fault d > {cfg.k_fault:g}, "
           f"hover windows of {cfg.hover.min_duration_s:g} s or more.\n")
     summary_table(by_frame, {f.name: f for f in frames})

@@ -87,6 +87,7 @@ def sim_airframe(flights: int, seed: int, imu_rate_hz: int, folder: Path) -> Air
 
     rng = np.random.default_rng(seed)
     where = folder
+    where.mkdir(parents=True, exist_ok=True)
     healthy, damaged = {}, {}
     for k in range(2 * flights):
         is_damaged = k >= flights
