@@ -1,21 +1,19 @@
 """`propwatch analyze`: flights scored against a baseline, as the JSON of DESIGN.md or as text for people.
 
-The dict builders here are the one place that shape the ``analyze --json`` document; the REST API
-returns ``analysis_report(baseline, [one_flight])`` for a single log.
+The document is built here from the shapes in ``app/analysis/document.py``, which the service uses
+too; the REST API returns one flight of it, with its engine and baseline blocks.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from app.analysis import ENGINE_VERSION
+from app.analysis.document import baseline_dict, engine_dict, number, second_opinion_dict, suspect_rotor
 from app.analysis.pipeline import AnalysisConfig, Baseline, FlightResult, analyze_flight, build_baseline
-from app.analysis.rotors import SecondOpinion
-from app.errors import AnalysisError, LogFormatError
+from app.errors import LogFormatError
 from app.logs import read_log
 
 AnalysisMode = Literal["paper", "baseline"]
@@ -62,51 +60,6 @@ def score_flight(path: str | Path, baseline: Baseline) -> FlightOutcome:
     return FlightOutcome(str(path), analyze_flight(log, baseline))
 
 
-def _number(value: float, what: str) -> float:
-    # The document is dumped with allow_nan=False: name the culprit instead of a bare ValueError.
-    number = float(value)
-    if not math.isfinite(number):
-        raise AnalysisError(f"the analysis produced a non-finite {what}")
-    return round(number, 6)
-
-
-def engine_dict(config: AnalysisConfig, version: str = ENGINE_VERSION) -> dict[str, Any]:
-    sdp = config.sdp
-    return {"version": version, "mode": config.mode, "lag": sdp.lag,
-            "delta_deg": float(sdp.delta_deg), "arms": sdp.arms, "image_px": sdp.image_px}
-
-
-def baseline_dict(baseline: Baseline) -> dict[str, Any]:
-    axes = {
-        axis: {
-            "healthy_mean": _number(ref.healthy_mean, f"healthy mean ({axis})"),
-            "healthy_std": _number(ref.healthy_std, f"healthy std ({axis})"),
-            "threshold": _number(ref.threshold(), f"threshold ({axis})"),
-        }
-        for axis, ref in baseline.axes.items()
-    }
-    return {"files": [Path(f).name for f in baseline.files], "axes": axes, "strength": baseline.strength()}
-
-
-def second_opinion_dict(second: SecondOpinion | None) -> dict[str, Any] | None:
-    if second is None:
-        return None
-    return {
-        "signals": [{"name": s.name, "value": None if s.value is None else _number(s.value, s.name),
-                     "baseline": None if s.baseline is None else _number(s.baseline, s.name),
-                     "says": s.says, "text": s.text} for s in second.signals],
-        "suspect_rotor": second.suspect_rotor,
-        "rotor_text": second.rotor_text,
-    }
-
-
-def suspect_rotor(result: FlightResult) -> int | None:
-    """The rotor to inspect first: named only when the flight is judged damaged."""
-    if result.second is None or result.verdict not in ("suspect", "fault"):
-        return None
-    return result.second.suspect_rotor
-
-
 def flight_dict(outcome: FlightOutcome) -> dict[str, Any]:
     result = outcome.result
     windows = result.windows if result is not None else []
@@ -114,8 +67,8 @@ def flight_dict(outcome: FlightOutcome) -> dict[str, Any]:
     axes = {
         axis: {
             # Pearson r is clipped at 0 upstream; the clip at 1 only absorbs float rounding.
-            "similarity": min(1.0, max(0.0, _number(score.similarity, f"similarity ({axis})"))),
-            "threshold": _number(score.threshold, f"threshold ({axis})"),
+            "similarity": min(1.0, max(0.0, number(score.similarity, f"similarity ({axis})"))),
+            "threshold": number(score.threshold, f"threshold ({axis})"),
             "verdict": score.verdict,
         }
         for axis, score in scores.items()

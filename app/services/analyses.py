@@ -14,11 +14,11 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis import ENGINE_VERSION
+from app.analysis.document import second_opinion_dict, suspect_rotor
 from app.analysis.pipeline import Baseline as EngineBaseline
 from app.analysis.pipeline import FlightResult, analyze_flight
 from app.analysis.render import render_axis_png
 from app.analysis.stored import baseline_from_dict
-from app.analyze import second_opinion_dict, suspect_rotor
 from app.config import Settings
 from app.db.engine import begin_write
 from app.db.models import Airframe, Analysis, AxisResult, Baseline, FlightLog, Job

@@ -7,9 +7,9 @@ from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from app.analysis import ENGINE_VERSION
+from app.analysis.document import baseline_dict
 from app.analysis.pipeline import build_baseline
 from app.analysis.stored import baseline_to_dict
-from app.analyze import baseline_dict
 from app.config import Settings
 from app.db.engine import begin_write
 from app.db.models import Airframe, Baseline, BaselineLog, FlightLog, Job

@@ -10,9 +10,9 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from app.analysis import ENGINE_VERSION
+from app.analysis.document import engine_dict
 from app.analysis.pipeline import AnalysisConfig
 from app.analysis.sdp import SdpParams
-from app.analyze import engine_dict
 from app.config import Settings
 from app.db.models import Analysis, Baseline
 from app.errors import NotFoundError
