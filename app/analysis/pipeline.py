@@ -17,7 +17,7 @@ from app.analysis.hover import HoverConfig, HoverWindow, hover_report, hover_win
 from app.analysis.prior import BETWEEN_FLIGHT_PRIOR
 from app.analysis.rotors import RotorSummary, SecondOpinion, combine, motor_count, second_opinion, summarize
 from app.analysis.sdp import SdpParams
-from app.analysis.segments import AXES, Segments, cut_segments, segment_length
+from app.analysis.segments import AXES, Segments, cut_segments, evenly, segment_length
 from app.analysis.verdict import AxisScore, FlightVerdict, flight_verdict
 from app.errors import AnalysisError
 from app.logs.model import AccelStream, FlightLog
@@ -38,6 +38,9 @@ class AnalysisConfig:
     between_prior: tuple[float, float, float] = BETWEEN_FLIGHT_PRIOR  # x, y, z: times the within std
     prior_weight: float = 2.0  # the prior counts as this many degrees of freedom of a measured spread
     thin_below_flights: int = 3  # a baseline of fewer flights can call a flight suspect, never fault
+    # A flight is scored on at most this many segments (256 s of 2 s ones), evenly spread over its steady
+    # flight: 16 independent groups settle a median, and a 10-minute hover stays within the speed budget.
+    max_scored_segments: int = 128
     k_fault: float = 3.0
     k_suspect: float = 1.5  # with the prior's margin: chosen on the leave-flights-out grid (docs/method.md)
     # Image size follows the dots one group draws, so every pixel gets about this many: 20 px for 16 s at
@@ -176,7 +179,7 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
     rate = stream.rate_hz if stream is not None else None
     if stream is None or rate is None or rate < MIN_RATE_HZ or not windows:
         return FlightResult(log.path, windows, "unknown", unknown_reason(report, rate, None), {}, {}, None)
-    segs = cut_segments(stream, windows, baseline.segment_samples, rate)
+    segs = evenly(cut_segments(stream, windows, baseline.segment_samples, rate), cfg.max_scored_segments)
     group = baseline.group_size
     evidence = Evidence(report.steady_s, len(windows), len(segs), baseline.segment_samples / rate, group)
     if not evidence.enough:
@@ -191,13 +194,16 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
         return (AxisScore(float(np.median(sims)), ref.threshold(groups), ref.suspect_below(groups),
                           tuple(sims), len(segs)), pattern(grey.sum(axis=0), len(grey)))
 
-    # The axes are independent and numpy/OpenCV release the GIL in their loops: one thread each.
-    with ThreadPoolExecutor(max_workers=len(AXES)) as pool:
+    # The axes (and the rotors' summary) are independent and numpy/OpenCV release the GIL in their
+    # loops: one thread each.
+    with ThreadPoolExecutor(max_workers=len(AXES) + 1) as pool:
+        rotors = pool.submit(summarize, log, windows, stream)
         scored = dict(zip(AXES, pool.map(score, AXES), strict=True))
+        summary = rotors.result()
     scores = {axis: s for axis, (s, _) in scored.items()}
     binaries = {axis: b for axis, (_, b) in scored.items()}
     verdict, reason = flight_verdict(scores, thin=baseline.thin)
-    second = second_opinion(summarize(log, windows, stream), baseline.rotors, motor_count(log))
+    second = second_opinion(summary, baseline.rotors, motor_count(log))
     stream_text = f"{segs.source}[{segs.instance}] at {segs.rate_hz:.0f} Hz"
     if segs.source != baseline.source:
         reason += f"; scored on {segs.source}, the baseline was built on {baseline.source}"

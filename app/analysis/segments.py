@@ -68,3 +68,13 @@ def cut_segments(stream: AccelStream, windows: list[HoverWindow], length: int,
         stream.source, stream.instance, rate,
         {axis: stacked[:, :, k] for k, axis in enumerate(AXES)},
     )
+
+
+def evenly(segments: Segments, limit: int) -> Segments:
+    """At most ``limit`` of the segments, evenly spread over all of them (in order)."""
+    count = len(segments)
+    if count <= limit:
+        return segments
+    keep = np.unique(np.linspace(0, count - 1, limit).round().astype(np.intp))
+    return Segments(segments.source, segments.instance, segments.rate_hz,
+                    {axis: data[keep] for axis, data in segments.axes.items()})

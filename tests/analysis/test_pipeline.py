@@ -9,7 +9,7 @@ import pytest
 
 from app.analysis.hover import HoverWindow, hover_windows
 from app.analysis.pipeline import AnalysisConfig, analyze_flight, build_baseline
-from app.analysis.segments import cut_segments, segment_length
+from app.analysis.segments import cut_segments, evenly, segment_length
 from app.errors import AnalysisError
 from app.logs import read_log
 from app.logs.model import AccelStream
@@ -116,3 +116,15 @@ def test_continuous_streams_are_cut_to_the_asked_length_inside_the_windows() -> 
     segs = cut_segments(stream, [HoverWindow(4.0, 15.0, "a"), HoverWindow(20.0, 24.1, "b")], length)
     assert len(segs) == 5 + 2
     np.testing.assert_array_equal(segs.axes["x"][0], stream.accel_mps2[100:150, 0])
+
+
+def test_a_long_flight_is_scored_on_segments_spread_over_all_of_it() -> None:
+    t = np.arange(0.0, 700.0, 1.0 / 25.0)
+    accel = np.random.default_rng(2).normal(size=(t.size, 3)).astype(np.float32)
+    stream = AccelStream(source="IMU", instance=0, t_s=t, accel_mps2=accel)
+    segs = cut_segments(stream, [HoverWindow(0.0, 700.0, "test")], 50)
+    assert len(segs) == 350
+    kept = evenly(segs, 128)
+    assert len(kept) == 128 and evenly(segs, 400) is segs
+    np.testing.assert_array_equal(kept.axes["z"][0], segs.axes["z"][0])
+    np.testing.assert_array_equal(kept.axes["z"][-1], segs.axes["z"][-1])
