@@ -11,18 +11,17 @@ explained and how the rules were reviewed (docs/method.md).
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
-from app.logs.model import FlightLog, Series
+from app.analysis.grid import GRID_HZ, TRIM_STEP_S, hold, rolling_median, rolling_std
+from app.analysis.stand_ins import accel_on_grid, climbed, rotors_running, steady_thrust
+from app.logs.model import FlightLog
 
 Mask = npt.NDArray[np.bool_]
 F64 = npt.NDArray[np.float64]
-GRID_HZ = 10.0
-TRIM_STEP_S = 0.5
 
 # Modes in which the autopilot holds altitude (and mostly position) by itself.
 HOLDING_MODES = frozenset({
@@ -64,26 +63,6 @@ class HoverWindow:
     @property
     def duration_s(self) -> float:
         return self.end_s - self.start_s
-
-
-def _hold(series: Series | None, grid: F64, column: int | None = None) -> F64 | None:
-    """Series values on the grid, each grid point taking the latest sample at or before it."""
-    if series is None or len(series) < 2:
-        return None
-    values = series.values if column is None else series.values[:, column]
-    idx = np.searchsorted(series.t_s, grid, side="right") - 1
-    out = values[np.clip(idx, 0, None)].astype(np.float64)
-    out[(idx < 0) | (grid > series.t_s[-1] + 1.0)] = np.nan
-    return out
-
-
-def _rolling_std(x: F64, width: int) -> F64:
-    if x.size < width or width < 2:
-        return np.zeros_like(x)
-    windows = np.lib.stride_tricks.sliding_window_view(np.nan_to_num(x), width)
-    std = np.full_like(x, np.inf)
-    std[width // 2 : width // 2 + windows.shape[0]] = windows.std(axis=1)
-    return std
 
 
 @dataclass(frozen=True)
@@ -148,114 +127,29 @@ def _below(x: F64 | None, limit: float) -> Mask | None:
 def _speeds(log: FlightLog, grid: F64) -> tuple[F64 | None, F64 | None]:
     vel = log.velocity_ned_mps
     if vel is not None and vel.values.ndim == 2:
-        vn, ve, vd = (_hold(vel, grid, i) for i in range(3))
+        vn, ve, vd = (hold(vel, grid, i) for i in range(3))
         horizontal = None if vn is None or ve is None else np.hypot(vn, ve)
         vertical = vd
     else:
-        horizontal = _hold(log.ground_speed_mps, grid)
+        horizontal = hold(log.ground_speed_mps, grid)
         vertical = None
     if vertical is None:
-        vertical = _hold(log.climb_rate_mps, grid)
+        vertical = hold(log.climb_rate_mps, grid)
     return horizontal, vertical
-
-
-def _climbed(log: FlightLog, grid: F64) -> F64 | None:
-    """Height above the ground from the integrated vertical speed, for logs without an altitude: an
-    armed vehicle idling on the ground is steady, but not flying. The ground is the level at each
-    arming (the integral drifts a metre or so over a flight), or without arming events the lowest level
-    the integral holds for a while (its 5th percentile)."""
-    vel = log.velocity_ned_mps
-    climb = None
-    if vel is not None and vel.values.ndim == 2 and vel.values.shape[1] >= 3:
-        down = _hold(vel, grid, 2)
-        climb = None if down is None else -down
-    if climb is None:
-        climb = _hold(log.climb_rate_mps, grid)
-    if climb is None:
-        return None
-    height: F64 = np.cumsum(np.nan_to_num(climb)) / GRID_HZ
-    if not log.armed:
-        return height - float(np.percentile(height, 5))
-    ground = np.full(grid.size, float(np.percentile(height, 5)))
-    for iv in log.armed:
-        inside = (grid >= iv.start_s) & (grid <= iv.end_s)
-        if inside.any():
-            ground[inside] = height[np.argmax(inside)]
-    out: F64 = height - ground
-    return out
-
-
-def _rolling_median(x: F64, width: int, step: int) -> F64:
-    """Median of the ``width`` samples around each point, computed every ``step`` samples and taken
-    from the nearest: a trim changes over seconds, and a median per grid point would cost more than
-    the rest of the analysis."""
-    if x.size < width or width < 2:
-        return np.full_like(x, np.nanmedian(x) if x.size else np.nan)
-    windows = np.lib.stride_tricks.sliding_window_view(x, width)[:: max(step, 1)]
-    gaps = np.isnan(windows).any(axis=1)
-    middle = np.median(windows, axis=1)  # nanmedian only where needed: it is many times slower
-    if gaps.any():
-        with warnings.catch_warnings():
-            # A window before the first or after the last sample holds only NaN; its trim stays NaN and fails.
-            warnings.simplefilter("ignore", RuntimeWarning)
-            middle[gaps] = np.nanmedian(windows[gaps], axis=1)
-    nearest = np.rint((np.arange(x.size) - width // 2) / max(step, 1)).astype(np.intp)
-    out: F64 = middle[np.clip(nearest, 0, middle.size - 1)]
-    return out
 
 
 def _tilt_from_trim(log: FlightLog, grid: F64, cfg: HoverConfig) -> tuple[F64, F64] | None:
     """Tilt from the attitude's rolling median, and that trim's own tilt, in degrees."""
-    roll, pitch = _hold(log.attitude_deg, grid, 0), _hold(log.attitude_deg, grid, 1)
+    roll, pitch = hold(log.attitude_deg, grid, 0), hold(log.attitude_deg, grid, 1)
     if roll is None or pitch is None or np.all(np.isnan(roll)):
         return None
     width = int(cfg.trim_window_s * GRID_HZ)
     step = int(GRID_HZ * TRIM_STEP_S)
-    roll_trim, pitch_trim = _rolling_median(roll, width, step), _rolling_median(pitch, width, step)
+    roll_trim, pitch_trim = rolling_median(roll, width, step), rolling_median(pitch, width, step)
     from_trim: F64 = np.hypot(roll - roll_trim, pitch - pitch_trim)
     cos_trim = np.cos(np.radians(roll_trim)) * np.cos(np.radians(pitch_trim))
     trim: F64 = np.degrees(np.arccos(np.clip(cos_trim, -1.0, 1.0)))
     return from_trim, trim
-
-
-def _accel_grid(log: FlightLog, grid: F64) -> tuple[F64, F64, F64] | None:
-    """Over the second around each grid point, of the best stream: the magnitude of the mean specific
-    force, the std of its magnitude (the vibration the rotors put into it) and the sample count, (n,)
-    each; NaN without samples."""
-    stream = log.best_accel()
-    if stream is None or len(stream) < 2:
-        return None
-    a = stream.accel_mps2.astype(np.float64)
-    lo, hi = np.searchsorted(stream.t_s, grid - 0.5), np.searchsorted(stream.t_s, grid + 0.5)
-    n = (hi - lo).astype(np.float64)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        sums = np.concatenate([np.zeros((1, 3)), np.cumsum(a, axis=0)])
-        force = np.linalg.norm((sums[hi] - sums[lo]) / n[:, None], axis=1)
-        magnitude = np.linalg.norm(a, axis=1)
-        s1 = np.concatenate([[0.0], np.cumsum(magnitude)])
-        s2 = np.concatenate([[0.0], np.cumsum(magnitude**2)])
-        mean = (s1[hi] - s1[lo]) / n
-        vibration = np.sqrt(np.maximum((s2[hi] - s2[lo]) / n - mean**2, 0.0))
-    few = n < 4
-    force[few], vibration[few] = np.nan, np.nan
-    return force, vibration, n
-
-
-def _running(vibration: F64, cfg: HoverConfig) -> Mask:
-    typical = float(np.nanmedian(vibration)) if np.isfinite(vibration).any() else 0.0
-    floor = max(cfg.min_vibration_mps2, cfg.min_vibration_share * typical)
-    return np.nan_to_num(vibration, nan=0.0) > floor
-
-
-def _steady_thrust(force: F64, vibration: F64, samples: F64, cfg: HoverConfig) -> Mask:
-    """A multirotor's specific force lies along its thrust, so it shows no tilt; its magnitude is
-    thrust over mass and moves with vertical acceleration and with every manoeuvre's thrust change.
-    The limit widens to three times the noise of a 1 s mean where the vibration is strong."""
-    width = int(cfg.trim_window_s * GRID_HZ)
-    trim = _rolling_median(force, width, int(GRID_HZ * TRIM_STEP_S))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        limit = np.maximum(cfg.max_thrust_change_mps2, 3.0 * vibration / np.sqrt(samples))
-    return np.nan_to_num(np.abs(force - trim), nan=np.inf) < np.nan_to_num(limit, nan=0.0)
 
 
 def hover_windows(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> list[HoverWindow]:
@@ -271,13 +165,13 @@ def hover_report(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> HoverRepor
     rules = _Rules(grid)
     rules.apply("altitude-holding mode", _mode_mask(log, grid, cfg), "no flight modes")
     rules.apply("armed", _armed_mask(log, grid), "no arming state")
-    alt, throttle = _hold(log.altitude_m, grid), _hold(log.throttle, grid)
+    alt, throttle = hold(log.altitude_m, grid), hold(log.throttle, grid)
     if alt is not None:
         rules.apply(f"altitude > {cfg.min_altitude_m:g} m", np.nan_to_num(alt) > cfg.min_altitude_m, "")
     else:
-        climbed = _climbed(log, grid)
+        height = climbed(log, grid)
         rules.apply(f"altitude > {cfg.min_altitude_m:g} m (from the vertical speed)",
-                    None if climbed is None else climbed > cfg.min_altitude_m, "no altitude")
+                    None if height is None else height > cfg.min_altitude_m, "no altitude")
     rules.apply(f"throttle > {cfg.min_throttle:g}",
                 None if throttle is None else np.nan_to_num(throttle) > cfg.min_throttle, "no throttle")
     horizontal, vertical = _speeds(log, grid)
@@ -285,13 +179,16 @@ def hover_report(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> HoverRepor
                 "no vertical speed")
     rules.apply(f"horizontal speed < {cfg.max_horizontal_speed_mps:g} m/s",
                 _below(horizontal, cfg.max_horizontal_speed_mps), "no horizontal speed")
-    accel = _accel_grid(log, grid) if throttle is None else None
+    accel = accel_on_grid(log, grid) if throttle is None else None
     if throttle is None and alt is None and log.armed is None:
         rules.apply("rotors running (accelerometer vibration)", None if accel is None else
-                    _running(accel[1], cfg), "no accelerometer vibration")
+                    rotors_running(accel[1], cfg.min_vibration_share, cfg.min_vibration_mps2),
+                    "no accelerometer vibration")
     if throttle is None:
-        rules.apply(f"thrust steady within {cfg.max_thrust_change_mps2:g} m/s^2 (accelerometer)",
-                    None if accel is None else _steady_thrust(*accel, cfg), "no accelerometer")
+        limit = cfg.max_thrust_change_mps2
+        thrust = None if accel is None else steady_thrust(*accel, cfg.trim_window_s, limit)
+        rules.apply(f"thrust steady within {cfg.max_thrust_change_mps2:g} m/s^2 (accelerometer)", thrust,
+                    "no accelerometer")
     tilt = _tilt_from_trim(log, grid, cfg)
     rules.apply(f"tilt within {cfg.max_tilt_deg:g} deg of trim",
                 None if tilt is None else _below(tilt[0], cfg.max_tilt_deg), "no attitude")
@@ -299,7 +196,7 @@ def hover_report(log: FlightLog, cfg: HoverConfig = HoverConfig()) -> HoverRepor
                 None if tilt is None else _below(tilt[1], cfg.max_trim_deg), "no attitude")
     steady = None
     if throttle is not None:
-        steady = _rolling_std(throttle, int(cfg.throttle_window_s * GRID_HZ)) < cfg.max_throttle_std
+        steady = rolling_std(throttle, int(cfg.throttle_window_s * GRID_HZ)) < cfg.max_throttle_std
     rules.apply("throttle steady", steady, "no throttle")
     reason = "; ".join(rules.applied)
     if rules.missing:
