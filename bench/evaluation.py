@@ -27,7 +27,14 @@ import numpy as np
 from labelled import Airframe, real_airframes, sim_airframe
 
 from app.analysis.baseline import pooled_between
-from app.analysis.pipeline import AnalysisConfig, Baseline, FlightResult, analyze_flight, build_baseline
+from app.analysis.pipeline import (
+    AnalysisConfig,
+    Baseline,
+    FlightResult,
+    analyze_flight,
+    build_baseline,
+    with_second_opinion,
+)
 from app.analysis.prior import PRIOR_MARGIN
 from app.analysis.segments import AXES
 from app.analysis.verdict import flight_verdict
@@ -61,7 +68,10 @@ class Scoring:
             groups = score.segments / self.engine.group_size
             scores[axis] = replace(score, threshold=ref.threshold(groups),
                                    suspect_below=ref.suspect_below(groups))
-        return flight_verdict(scores, thin=self.engine.thin and thin is not False)[0]
+        verdict, reason = flight_verdict(scores, thin=self.engine.thin and thin is not False)
+        if self.result.second is None:
+            return verdict
+        return with_second_opinion(verdict, reason, self.result.second)[0]
 
 REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"
 

@@ -15,7 +15,15 @@ from app.analysis.baseline import AxisBaseline, Range, build_axis, greys, patter
 from app.analysis.evidence import MIN_RATE_HZ, Evidence, unknown_reason
 from app.analysis.hover import HoverConfig, HoverWindow, hover_report, hover_windows
 from app.analysis.prior import BETWEEN_FLIGHT_PRIOR
-from app.analysis.rotors import RotorSummary, SecondOpinion, combine, motor_count, second_opinion, summarize
+from app.analysis.rotors import (
+    RotorSummary,
+    SecondOpinion,
+    combine,
+    motor_count,
+    raising_signal,
+    second_opinion,
+    summarize,
+)
 from app.analysis.sdp import SdpParams
 from app.analysis.segments import AXES, Segments, cut_segments, evenly, segment_length
 from app.analysis.verdict import AxisScore, FlightVerdict, flight_verdict
@@ -202,8 +210,8 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
         summary = rotors.result()
     scores = {axis: s for axis, (s, _) in scored.items()}
     binaries = {axis: b for axis, (_, b) in scored.items()}
-    verdict, reason = flight_verdict(scores, thin=baseline.thin)
     second = second_opinion(summary, baseline.rotors, motor_count(log))
+    verdict, reason = with_second_opinion(*flight_verdict(scores, thin=baseline.thin), second)
     stream_text = f"{segs.source}[{segs.instance}] at {segs.rate_hz:.0f} Hz"
     if segs.source != baseline.source:
         reason += f"; scored on {segs.source}, the baseline was built on {baseline.source}"
@@ -211,8 +219,18 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
     return FlightResult(log.path, windows, verdict, reason, scores, binaries, stream_text, evidence, second)
 
 
+def with_second_opinion(verdict: FlightVerdict, reason: str,
+                        second: SecondOpinion) -> tuple[FlightVerdict, str]:
+    """The snowflake verdict, raised from healthy to suspect when a motor works far harder than in the
+    baseline (a cut prop makes less thrust); said in the reason. Nothing lowers a verdict."""
+    raising = raising_signal(second)
+    if verdict != "healthy" or raising is None:
+        return verdict, reason
+    return "suspect", f"{reason}; raised to suspect by the motor outputs alone: {raising.text}"
+
+
 def agreement(verdict: FlightVerdict, second: SecondOpinion) -> str:
-    """Which of the other signals agree with the snowflake verdict: they are shown, never obeyed."""
+    """Which of the other signals agree with the verdict; only a strong motor signal raises it."""
     damaged = verdict in ("suspect", "fault")
     said = [s for s in second.signals if s.says != "no_data"]
     if not said:

@@ -32,6 +32,11 @@ LIVE_PWM_US = (1100.0, 2200.0)
 # Hottest motor's share change: healthy flights reach +3.1 %, the 25 mm cuts +3.9..+5.9 % (motor 1);
 # the 20 mm cut's +1.4..+3.1 % lies inside the healthy range, so this signal cannot see it.
 MOTOR_DAMAGE_PCT = 3.5
+# Above this the motor outputs alone raise a flight the snowflakes call healthy to suspect (never to
+# fault): healthy pairs of flights reach +3.1 %, halves of one healthy flight +1.7 %, the simulated
+# healthy flights +0.2 %; the 5 and 10 mm cuts reach +4.3..+4.6 % against three baselines where the
+# snowflakes miss them (docs/method.md).
+MOTOR_RAISE_PCT = 4.0
 # A motor is named only above this rise: the two steadiest healthy flights differ by 0.7 %, below which
 # the order of the motors means nothing; the 20 mm cut's motor 1 rises by 1.4 % or more.
 MOTOR_NAME_PCT = 1.0
@@ -257,3 +262,11 @@ def second_opinion(flight: RotorSummary, baseline: RotorSummary | None, motors: 
     accel = _ratio_signal("accel_level", "accel spread", flight.accel_std, baseline.accel_std,
                           ACCEL_DAMAGE_RATIO)
     return SecondOpinion((motor, vibe, accel), rotor, rotor_text)
+
+
+def raising_signal(opinion: SecondOpinion) -> Signal | None:
+    """The motor outputs' signal when it is strong enough to raise a suspicion on its own."""
+    motors = next((s for s in opinion.signals if s.name == "motor_outputs"), None)
+    if motors is None or motors.value is None or motors.value <= MOTOR_RAISE_PCT:
+        return None
+    return motors

@@ -2,11 +2,11 @@
 of its healthy flights, as bench/evaluation.py scores them.
 
 What holds: no healthy flight is ever a fault, at most one healthy scoring in nine is suspect, against
-good_prop_hover_2 and against both hovers every cut propeller is flagged, and against good_prop_hover_1
-alone the 25 mm straight-line flight is.
-What does not: the healthy straight-line flight looks like the cut flights (less vibration, more
-throttle), so against baselines that hold it, and against good_prop_hover_1 alone (whose own spread is
-wide), the cuts mostly pass; docs/method.md has the numbers.
+good_prop_hover_2 and against both hovers every cut propeller is flagged, and both 25 mm flights are
+flagged against every baseline. What does not: the healthy straight-line flight looks like the cut
+flights to the accelerometer (less vibration, more throttle), so against baselines that hold it the
+snowflakes miss the cuts; the motor outputs then catch the 5, 10 and 25 mm cuts against most of them,
+the 20 mm cut not (docs/method.md has the numbers).
 """
 
 from __future__ import annotations
@@ -51,9 +51,8 @@ def test_no_healthy_flight_is_a_fault_with_any_baseline_of_one_or_two_flights() 
 
 @pytest.mark.realdata
 @pytest.mark.parametrize(("names", "cuts"), [(("good_prop_hover_2",), CUTS),
-                                             (("good_prop_hover_1", "good_prop_hover_2"), CUTS),
-                                             (("good_prop_hover_1",), CUTS[4:])],
-                         ids=["hover2", "both_hovers", "hover1"])
+                                             (("good_prop_hover_1", "good_prop_hover_2"), CUTS)],
+                         ids=["hover2", "both_hovers"])
 def test_the_cut_propellers_are_flagged_against_a_baseline_of_hovers(names: tuple[str, ...],
                                                                        cuts: tuple[str, ...]) -> None:
     for cut in cuts:
@@ -61,6 +60,23 @@ def test_the_cut_propellers_are_flagged_against_a_baseline_of_hovers(names: tupl
         # a baseline of fewer than three flights is thin: suspect at most, and the reason says why
         assert result.verdict == "suspect", (cut, result.reason)
         assert _baseline(names).thin and "add" in str(_baseline(names).strength()["advice"])
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("names", BASELINES, ids=lambda b: "+".join(n.removeprefix("good_prop_") for n in b))
+def test_both_25_mm_flights_are_flagged_against_every_baseline(names: tuple[str, ...]) -> None:
+    for cut in CUTS[3:]:
+        assert _score(names, cut).verdict == "suspect", (cut, _score(names, cut).reason)
+
+
+@pytest.mark.realdata
+def test_the_motor_outputs_alone_raise_the_small_cuts_the_snowflakes_miss() -> None:
+    """Against the straight-line flight the snowflakes call the 5 and 10 mm cuts healthy; motor 4 works
+    4.3-4.4 % harder than in that baseline, and the reason says the motor outputs raised the verdict."""
+    for cut in CUTS[:2]:
+        result = _score(("good_prop_straight_line_1",), cut)
+        assert result.verdict == "suspect" and "raised to suspect by the motor outputs alone" in result.reason
+        assert result.second is not None and result.second.suspect_rotor == 4
 
 
 @pytest.mark.realdata

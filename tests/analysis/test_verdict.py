@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from app.analysis.pipeline import with_second_opinion
+from app.analysis.rotors import SecondOpinion, Signal
 from app.analysis.verdict import AxisScore, flight_verdict
 
 
@@ -32,3 +34,18 @@ def test_z_weighs_twice_as_much_as_x_or_y() -> None:
 
 def test_nothing_scored_is_unknown() -> None:
     assert flight_verdict({})[0] == "unknown"
+
+
+def _opinion(motor_pct: float | None) -> SecondOpinion:
+    says = "no_data" if motor_pct is None else "damage" if motor_pct > 3.5 else "healthy"
+    motors = Signal("motor_outputs", motor_pct, 1.0, says, "motor 2 works harder")
+    return SecondOpinion((motors, Signal("vibe", None, None, "no_data", "no VIBE")), 2, "motor 2")
+
+
+def test_only_a_strong_motor_signal_raises_a_healthy_verdict_and_nothing_lowers_one() -> None:
+    assert with_second_opinion("healthy", "r", _opinion(4.5)) == (
+        "suspect", "r; raised to suspect by the motor outputs alone: motor 2 works harder")
+    assert with_second_opinion("healthy", "r", _opinion(3.9)) == ("healthy", "r")  # damage, not enough
+    assert with_second_opinion("healthy", "r", _opinion(None)) == ("healthy", "r")
+    assert with_second_opinion("suspect", "r", _opinion(9.0)) == ("suspect", "r")  # never to fault
+    assert with_second_opinion("fault", "r", _opinion(0.0)) == ("fault", "r")
