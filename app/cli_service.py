@@ -238,7 +238,8 @@ def _serve(args: argparse.Namespace) -> int:
     workers = [_start_worker(settings) for _ in range(args.workers)]
     stop = threading.Event()
     threading.Thread(target=_supervise, args=(workers, settings, stop), daemon=True).start()
-    config = uvicorn.Config(create_app(settings, engine), host=args.host, port=args.port, log_level="info")
+    config = uvicorn.Config(create_app(settings, engine), host=args.host, port=args.port, log_level="info",
+                            proxy_headers=True, forwarded_allow_ips=settings.forwarded_allow_ips)
     # uvicorn shuts down on SIGTERM, then raises it again: this makes that an exit that stops the workers
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:

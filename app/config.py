@@ -29,7 +29,8 @@ class Settings(BaseSettings):
     job_retry_base_s: float = Field(default=5.0, ge=0)
     worker_poll_s: float = Field(default=1.0, gt=0)
     session_max_age_s: int = Field(default=14 * 24 * 3600, gt=0)
-    secure_cookies: bool = False  # set behind HTTPS
+    secure_cookies: bool = False  # session cookies always Secure; else only on requests that came by HTTPS
+    forwarded_allow_ips: str = "127.0.0.1"  # proxies whose X-Forwarded-Proto/-For uvicorn trusts ("*": any)
 
     @model_validator(mode="after")
     def _secret_is_safe(self) -> Settings:

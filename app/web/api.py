@@ -11,7 +11,7 @@ from __future__ import annotations
 from functools import partial
 from typing import Annotated, Any
 
-from fastapi import APIRouter, File, Form, Request, Response, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Request, Response, UploadFile
 from fastapi.responses import FileResponse
 
 from app.db.engine import begin_write
@@ -20,7 +20,7 @@ from app.errors import NotFoundError
 from app.services import airframes, baselines, history, ingest, removal, reports, users
 from app.services.history import AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES, blob_path
-from app.web.deps import AdminDep, MaintainerDep, SessionDep, SettingsDep, ViewerDep
+from app.web.deps import AdminDep, Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep, one_file
 from app.web.schemas import (
     AirframeHistoryOut,
     AirframeOut,
@@ -111,15 +111,16 @@ def upload_log(request: Request, response: Response, session: SessionDep, settin
 
 
 router.add_api_route(
-    "/logs", upload_log, methods=["POST"], status_code=202,
+    "/logs", upload_log, methods=["POST"], status_code=202, dependencies=[Depends(one_file)],
     summary="Upload a flight log",
     responses={200: {"model": LogRef, "description": "the same bytes were uploaded before"},
-               400: _problem("not a flight log, empty, or a bad airframe name; nothing is stored"),
+               400: _problem("not a flight log, empty, a bad airframe name, or more than one file; "
+                             "nothing is stored"),
                413: _problem("larger than the upload limit")})
 
 
 @router.get("/logs/{log_id}", responses=NOT_FOUND)
-def get_log(log_id: int, request: Request, session: SessionDep, _: ViewerDep) -> LogDetail:
+def get_log(log_id: Id, request: Request, session: SessionDep, _: ViewerDep) -> LogDetail:
     """A log's state, and its latest analysis once that is done."""
     entry = history.flight(session=session, log_id=log_id)
     document = reports.flight_document(session=session, entry=entry)
@@ -130,7 +131,7 @@ def get_log(log_id: int, request: Request, session: SessionDep, _: ViewerDep) ->
 
 @router.delete("/logs/{log_id}", status_code=204, responses={
     **NOT_FOUND, 409: _problem("a baseline was made from this log")})
-def delete_log(log_id: int, session: SessionDep, settings: SettingsDep, principal: MaintainerDep) -> None:
+def delete_log(log_id: Id, session: SessionDep, settings: SettingsDep, principal: MaintainerDep) -> None:
     """Delete a log with its analyses and pictures; a log a baseline was made from is refused (409)."""
     begin_write(session)
     removal.delete_log(session=session, settings=settings, log_id=log_id, actor=principal.name)
@@ -138,7 +139,7 @@ def delete_log(log_id: int, session: SessionDep, settings: SettingsDep, principa
 
 @router.get("/logs/{log_id}/snowflakes/{axis}.png", response_class=FileResponse,
             responses={200: {"content": {"image/png": {}}}, **NOT_FOUND})
-def get_snowflake(log_id: int, axis: Axis, session: SessionDep, settings: SettingsDep,
+def get_snowflake(log_id: Id, axis: Axis, session: SessionDep, settings: SettingsDep,
                   _: ViewerDep) -> FileResponse:
     """The snowflake of one axis from the log's latest analysis, beside the baseline's."""
     entry = history.flight(session=session, log_id=log_id)
@@ -148,7 +149,7 @@ def get_snowflake(log_id: int, axis: Axis, session: SessionDep, settings: Settin
 
 @router.get("/logs/{log_id}/file", response_class=FileResponse,
             responses={200: {"content": {"application/octet-stream": {}}}, **NOT_FOUND})
-def get_log_file(log_id: int, session: SessionDep, settings: SettingsDep, _: ViewerDep) -> FileResponse:
+def get_log_file(log_id: Id, session: SessionDep, settings: SettingsDep, _: ViewerDep) -> FileResponse:
     """The log as uploaded, under its sanitized file name."""
     log = history.flight(session=session, log_id=log_id).log
     path = blob_path(settings, log.sha256)
@@ -167,12 +168,12 @@ def list_airframes(session: SessionDep, _: ViewerDep) -> list[AirframeOut]:
 
 
 @router.get("/airframes/{airframe_id}", responses=NOT_FOUND)
-def get_airframe(airframe_id: int, session: SessionDep, _: ViewerDep) -> AirframeOut:
+def get_airframe(airframe_id: Id, session: SessionDep, _: ViewerDep) -> AirframeOut:
     return _airframe(history.summary(session=session, airframe_id=airframe_id))
 
 
 @router.get("/airframes/{airframe_id}/history", responses=NOT_FOUND)
-def get_history(airframe_id: int, session: SessionDep, _: ViewerDep) -> AirframeHistoryOut:
+def get_history(airframe_id: Id, session: SessionDep, _: ViewerDep) -> AirframeHistoryOut:
     """Flights newest first with their latest scores, and every baseline set."""
     return _history(history.history(session=session, airframe_id=airframe_id))
 
@@ -180,7 +181,7 @@ def get_history(airframe_id: int, session: SessionDep, _: ViewerDep) -> Airframe
 @router.post("/airframes/{airframe_id}/baselines", status_code=201, responses={
     **NOT_FOUND, 400: _problem("a flight of another airframe, an unreadable log, or a bad note"),
     422: _problem("the flights hold too little hover for a baseline")})
-def set_baseline(airframe_id: int, body: BaselineIn, session: SessionDep, settings: SettingsDep,
+def set_baseline(airframe_id: Id, body: BaselineIn, session: SessionDep, settings: SettingsDep,
                  principal: MaintainerDep) -> BaselineOut:
     """Make healthy flights the airframe's active baseline; every flight of it is scored again."""
     stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
@@ -192,7 +193,7 @@ def set_baseline(airframe_id: int, body: BaselineIn, session: SessionDep, settin
 
 @router.patch("/airframes/{airframe_id}", responses={
     **NOT_FOUND, 400: _problem("not a valid name"), 409: _problem("the name is taken")})
-def rename_airframe(airframe_id: int, body: RenameIn, session: SessionDep,
+def rename_airframe(airframe_id: Id, body: RenameIn, session: SessionDep,
                     principal: MaintainerDep) -> AirframeOut:
     begin_write(session)
     airframes.rename(session=session, airframe_id=airframe_id, name=body.name, actor=principal.name)
@@ -202,7 +203,7 @@ def rename_airframe(airframe_id: int, body: RenameIn, session: SessionDep,
 
 @router.post("/airframes/{airframe_id}/merge", responses={
     **NOT_FOUND, 400: _problem("merged into itself"), 409: _problem("different flight controller boards")})
-def merge_airframe(airframe_id: int, body: MergeIn, session: SessionDep, settings: SettingsDep,
+def merge_airframe(airframe_id: Id, body: MergeIn, session: SessionDep, settings: SettingsDep,
                    principal: MaintainerDep) -> AirframeOut:
     """``from_id`` is the same drone: its flights and baselines move here and it is deleted."""
     begin_write(session)
@@ -231,7 +232,7 @@ def create_token(body: TokenIn, session: SessionDep, principal: AdminDep) -> Tok
 
 @router.delete("/tokens/{token_id}", status_code=204, tags=["admin"],
                responses={404: _problem("no such token")})
-def revoke_token(token_id: int, session: SessionDep, principal: AdminDep) -> Response:
+def revoke_token(token_id: Id, session: SessionDep, principal: AdminDep) -> Response:
     begin_write(session)
     users.revoke_token(session=session, token_id=token_id, actor=principal.name)
     session.commit()

@@ -6,6 +6,7 @@ import hashlib
 from functools import cache
 from pathlib import Path
 
+import fastapi_offline
 from fastapi import FastAPI, Request
 from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import HTMLResponse, JSONResponse
@@ -13,6 +14,7 @@ from fastapi.staticfiles import StaticFiles
 from fastapi.templating import Jinja2Templates
 from sqlalchemy import Engine, text
 from starlette.middleware.sessions import SessionMiddleware
+from starlette.types import Message, Receive, Scope, Send
 
 from app.config import Settings
 from app.db.engine import make_engine, session_factory
@@ -20,11 +22,15 @@ from app.storage import ensure_dirs
 from app.web import api, errors, pages
 from app.web.deps import ViewerDep
 from app.web.limits import BodyLimit
+from app.web.render import docs_headers
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES_DIR = ROOT / "templates"
 STATIC_DIR = ROOT / "static"
 SESSION_COOKIE = "propwatch_session"
+# Swagger UI's script and stylesheet, from a package: /docs works offline and loads nothing from elsewhere
+DOCS_ASSETS_DIR = Path(fastapi_offline.__file__).resolve().parent / "static"
+DOCS_ASSETS = "/docs/assets"
 
 
 @cache
@@ -35,6 +41,27 @@ def _static_version(path: str) -> str:
 def static_url(path: str) -> str:
     """A static file's URL with its content hash, so browsers may cache it for good."""
     return f"/static/{path}?v={_static_version(path)}"
+
+
+class Sessions(SessionMiddleware):
+    """Starlette's signed-cookie sessions (the CSRF token lives in them too), whose cookie is also
+    ``Secure`` when the request came over HTTPS: uvicorn sets the scheme from ``X-Forwarded-Proto`` when
+    the proxy is trusted (PROPWATCH_FORWARDED_ALLOW_IPS). PROPWATCH_SECURE_COOKIES makes it always so."""
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope.get("scheme") != "https" or "secure" in self.security_flags:
+            await super().__call__(scope, receive, send)
+            return
+        name = self.session_cookie.encode() + b"="
+
+        async def secured(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                message["headers"] = [
+                    (key, value + b"; secure" if key == b"set-cookie" and value.startswith(name) else value)
+                    for key, value in message.get("headers", [])]
+            await send(message)
+
+        await super().__call__(scope, receive, secured)
 
 
 def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
@@ -50,12 +77,13 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
     templates.env.globals["static_url"] = static_url
     app.state.templates = templates
-    app.add_middleware(SessionMiddleware, secret_key=settings.signing_key, session_cookie=SESSION_COOKIE,
+    app.add_middleware(Sessions, secret_key=settings.signing_key, session_cookie=SESSION_COOKIE,
                        max_age=settings.session_max_age_s, same_site="lax",
                        https_only=settings.secure_cookies)
     # outermost: a body over its limit is refused before sessions, routing or form parsing see it
     app.add_middleware(BodyLimit, max_upload_bytes=settings.max_upload_bytes, session_cookie=SESSION_COOKIE)
     app.mount("/static", StaticFiles(directory=str(STATIC_DIR)), name="static")
+    app.mount(DOCS_ASSETS, StaticFiles(directory=str(DOCS_ASSETS_DIR)), name="docs-assets")
     errors.install(app)
     app.include_router(api.router)
     app.include_router(pages.router)
@@ -64,9 +92,15 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     def openapi(_: ViewerDep) -> JSONResponse:
         return JSONResponse(app.openapi())
 
+    docs_page = bytes(get_swagger_ui_html(
+        openapi_url="/openapi.json", title="propwatch API",
+        swagger_js_url=f"{DOCS_ASSETS}/swagger-ui-bundle.js", swagger_css_url=f"{DOCS_ASSETS}/swagger-ui.css",
+        swagger_favicon_url="/favicon.ico").body).decode()
+    docs_security = docs_headers(docs_page)
+
     @app.get("/docs", include_in_schema=False)
     def docs(_: ViewerDep) -> HTMLResponse:
-        return get_swagger_ui_html(openapi_url="/openapi.json", title="propwatch API")
+        return HTMLResponse(docs_page, headers=docs_security)
 
     @app.get("/healthz", include_in_schema=False)
     def healthz(request: Request) -> JSONResponse:

@@ -11,14 +11,15 @@ import secrets
 from collections.abc import Callable, Iterator
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, Path, Request
 from sqlalchemy.orm import Session, sessionmaker
 from starlette.concurrency import run_in_threadpool
 
 from app.config import Settings
-from app.errors import AuthError, ForbiddenError
+from app.errors import AuthError, ForbiddenError, InputError
 from app.services import users
 from app.services.users import Principal
+from app.web.schemas import MAX_ID
 
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 CSRF_FIELD = "csrf_token"
@@ -38,6 +39,16 @@ def get_session(request: Request) -> Iterator[Session]:
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 SessionDep = Annotated[Session, Depends(get_session)]
+# an id in a route's path; one no row can have is answered 404 "no <thing> N" (app.web.errors), as a
+# free one is, without asking the database (which cannot take it: PostgreSQL's integer ends at 2^31 - 1)
+Id = Annotated[int, Path(ge=1, le=MAX_ID)]
+
+
+async def one_file(request: Request) -> None:
+    """An upload to the API carries one ``file`` part: of two, FastAPI would keep the last alone. The form
+    is the one FastAPI parsed already; this runs before the route stores anything."""
+    if len((await request.form()).getlist("file")) > 1:
+        raise InputError("one file per request: send each log in a request of its own")
 
 
 def csrf_token(request: Request) -> str:

@@ -78,6 +78,20 @@ def validation_detail(err: RequestValidationError) -> str:
     return "; ".join(parts) or "the request is not valid"
 
 
+OUT_OF_RANGE = frozenset({"greater_than_equal", "less_than_equal", "int_parsing_size"})
+
+
+def missing_thing(err: RequestValidationError) -> str | None:
+    """``no log N`` for a path id no row can have (``Id`` in app.web.deps): it names nothing, as a
+    free id does. Not a number at all stays a 422."""
+    for item in err.errors():
+        loc = item.get("loc", ())
+        if (len(loc) == 2 and loc[0] == "path" and str(loc[1]).endswith("_id")
+                and item.get("type") in OUT_OF_RANGE):
+            return f"no {str(loc[1]).removesuffix('_id')} {item.get('input')}"
+    return None
+
+
 def install(app: FastAPI) -> None:
     @app.exception_handler(PropwatchError)
     async def _propwatch_error(request: Request, err: PropwatchError) -> Response:
@@ -104,4 +118,9 @@ def install(app: FastAPI) -> None:
     # the contract's errors are {"detail": str}; FastAPI's own would be a list of objects
     @app.exception_handler(RequestValidationError)
     async def _validation_error(request: Request, err: RequestValidationError) -> Response:
-        return _answer(request, 422, validation_detail(err))
+        missing = missing_thing(err)
+        if missing is not None:
+            return _answer(request, 404, missing)
+        # text that holds control characters (app.web.schemas.Text) is bad input, as a bad name is
+        bad_text = all(item.get("type") == "control_characters" for item in err.errors())
+        return _answer(request, 400 if bad_text else 422, validation_detail(err))

@@ -17,8 +17,9 @@ from app.errors import AuthError
 from app.services import history, users
 from app.web import pages_admin, pages_maintain
 from app.web.chart import similarity_chart
-from app.web.deps import CSRF_FIELD, PrincipalDep, SessionDep, ViewerDep, csrf_token
+from app.web.deps import CSRF_FIELD, Id, PrincipalDep, SessionDep, ViewerDep, csrf_token
 from app.web.render import ACTIVE, REFRESH_S, check_form_csrf, flash, local_path, page, see_other
+from app.web.schemas import Text
 
 router = APIRouter(include_in_schema=False)
 
@@ -29,7 +30,7 @@ def login_form(request: Request, next_: Annotated[str, Query(alias="next")] = "/
 
 
 @router.post("/login")
-def login(request: Request, session: SessionDep, name: Annotated[str, Form()],
+def login(request: Request, session: SessionDep, name: Annotated[Text, Form()],
           password: Annotated[str, Form()], sent: Annotated[str, Form(alias=CSRF_FIELD)] = "",
           next_: Annotated[str, Form(alias="next")] = "/") -> Response:
     check_form_csrf(request, sent)
@@ -60,7 +61,7 @@ def fleet(request: Request, session: SessionDep, principal: ViewerDep) -> Respon
 
 
 @router.get("/airframes/{airframe_id}")
-def airframe(request: Request, session: SessionDep, principal: ViewerDep, airframe_id: int) -> Response:
+def airframe(request: Request, session: SessionDep, principal: ViewerDep, airframe_id: Id) -> Response:
     record = history.history(session=session, airframe_id=airframe_id)
     others = [(i, n) for i, n in history.airframe_names(session=session) if i != airframe_id]
     return page(request, "airframe.html", principal, history=record, chart=similarity_chart(record),
@@ -69,7 +70,7 @@ def airframe(request: Request, session: SessionDep, principal: ViewerDep, airfra
 
 
 @router.get("/flights/{log_id}")
-def flight(request: Request, session: SessionDep, principal: ViewerDep, log_id: int) -> Response:
+def flight(request: Request, session: SessionDep, principal: ViewerDep, log_id: Id) -> Response:
     entry = history.flight(session=session, log_id=log_id)
     baseline_id = entry.analysis.baseline_id if entry.analysis is not None else None
     refresh_s = REFRESH_S if entry.status in ACTIVE else None

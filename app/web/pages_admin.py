@@ -11,8 +11,9 @@ from fastapi.responses import Response
 from app.db.engine import begin_write
 from app.db.models import ROLES
 from app.services import history, users
-from app.web.deps import AdminDep, SessionDep
+from app.web.deps import AdminDep, Id, SessionDep
 from app.web.render import FORM_ERRORS, attempt, flash, page, see_other
+from app.web.schemas import Text
 
 router = APIRouter(prefix="/admin")
 
@@ -23,7 +24,7 @@ def users_page(request: Request, session: SessionDep, principal: AdminDep) -> Re
 
 
 @router.post("/users")
-def create_user(request: Request, session: SessionDep, principal: AdminDep, name: Annotated[str, Form()],
+def create_user(request: Request, session: SessionDep, principal: AdminDep, name: Annotated[Text, Form()],
                 role: Annotated[str, Form()], password: Annotated[str, Form()]) -> Response:
     def action() -> str:
         user = users.create_user(session=session, name=name, role=role, password=password,
@@ -42,7 +43,7 @@ def tokens_page(request: Request, session: SessionDep, principal: AdminDep) -> R
 
 
 @router.post("/tokens")
-def create_token(request: Request, session: SessionDep, principal: AdminDep, name: Annotated[str, Form()],
+def create_token(request: Request, session: SessionDep, principal: AdminDep, name: Annotated[Text, Form()],
                  role: Annotated[str, Form()]) -> Response:
     """Answered with a page, not a redirect: the plain token exists only in this one response."""
     begin_write(session)
@@ -59,7 +60,7 @@ def create_token(request: Request, session: SessionDep, principal: AdminDep, nam
 
 
 @router.post("/tokens/{token_id}/revoke")
-def revoke_token(request: Request, session: SessionDep, principal: AdminDep, token_id: int) -> Response:
+def revoke_token(request: Request, session: SessionDep, principal: AdminDep, token_id: Id) -> Response:
     def action() -> str:
         row = users.revoke_token(session=session, token_id=token_id, actor=principal.name)
         return f"token {row.name} ({row.prefix}…) revoked"

@@ -15,8 +15,10 @@ from app.db.engine import begin_write
 from app.errors import ConflictError, InputError, LogFormatError, UploadTooLargeError
 from app.services import airframes, baselines, history, ingest, removal
 from app.storage import CHUNK_BYTES, safe_filename
-from app.web.deps import MaintainerDep, SessionDep, SettingsDep, ViewerDep
+from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep
+from app.web.limits import MAX_FILES_PER_UPLOAD
 from app.web.render import ACTIVE, REFRESH_S, attempt, flash, page, see_other
+from app.web.schemas import MAX_BASELINE_FLIGHTS, MAX_ID, DbId, Text
 
 router = APIRouter()
 UPLOAD_ERRORS = (LogFormatError, InputError, UploadTooLargeError)
@@ -31,7 +33,8 @@ def _chunks(file: BinaryIO) -> Iterator[bytes]:
 
 @router.get("/upload")
 def upload_form(request: Request, settings: SettingsDep, principal: MaintainerDep) -> Response:
-    return page(request, "upload.html", principal, max_bytes=settings.max_upload_bytes)
+    return page(request, "upload.html", principal, max_bytes=settings.max_upload_bytes,
+                max_files=MAX_FILES_PER_UPLOAD)
 
 
 @router.post("/upload")
@@ -42,6 +45,10 @@ def upload(request: Request, session: SessionDep, settings: SettingsDep, princip
     chosen = [f for f in files or [] if f.filename]
     if not chosen:
         flash(request, "choose one or more log files", "error")
+        return see_other("/upload")
+    if len(chosen) > MAX_FILES_PER_UPLOAD:  # before any is stored: all of them or none
+        flash(request, f"at most {MAX_FILES_PER_UPLOAD} files at once; {len(chosen)} were chosen and "
+                       "none was uploaded", "error")
         return see_other("/upload")
     if airframe.strip():
         try:
@@ -72,7 +79,7 @@ def upload(request: Request, session: SessionDep, settings: SettingsDep, princip
 @router.get("/uploads")
 def uploads(request: Request, session: SessionDep, principal: ViewerDep, ids: str = "") -> Response:
     """The flights of one upload of several files, with their status until each is analysed."""
-    log_ids = [int(i) for i in ids.split(",") if _ID.fullmatch(i)][:MAX_LISTED]
+    log_ids = [int(i) for i in ids.split(",") if _ID.fullmatch(i) and int(i) <= MAX_ID][:MAX_LISTED]
     entries = history.flights(session=session, log_ids=log_ids)
     refresh_s = REFRESH_S if any(e.status in ACTIVE for e in entries) else None
     return page(request, "uploads.html", principal, entries=entries, refresh_s=refresh_s)
@@ -80,8 +87,9 @@ def uploads(request: Request, session: SessionDep, principal: ViewerDep, ids: st
 
 @router.post("/airframes/{airframe_id}/baseline")
 def set_baseline(request: Request, session: SessionDep, settings: SettingsDep, principal: MaintainerDep,
-                 airframe_id: int, log_ids: Annotated[list[int] | None, Form()] = None,
-                 note: Annotated[str, Form()] = "") -> Response:
+                 airframe_id: Id,
+                 log_ids: Annotated[list[DbId] | None, Form(max_length=MAX_BASELINE_FLIGHTS)] = None,
+                 note: Annotated[Text, Form()] = "") -> Response:
     chosen = log_ids or []
 
     def action() -> str:
@@ -94,8 +102,8 @@ def set_baseline(request: Request, session: SessionDep, settings: SettingsDep, p
 
 
 @router.post("/airframes/{airframe_id}/rename")
-def rename(request: Request, session: SessionDep, principal: MaintainerDep, airframe_id: int,
-           name: Annotated[str, Form()]) -> Response:
+def rename(request: Request, session: SessionDep, principal: MaintainerDep, airframe_id: Id,
+           name: Annotated[Text, Form()]) -> Response:
     def action() -> str:
         renamed = airframes.rename(session=session, airframe_id=airframe_id, name=name, actor=principal.name)
         return f"renamed to {renamed.name}"
@@ -106,7 +114,7 @@ def rename(request: Request, session: SessionDep, principal: MaintainerDep, airf
 
 @router.post("/airframes/{airframe_id}/merge")
 def merge(request: Request, session: SessionDep, settings: SettingsDep, principal: MaintainerDep,
-          airframe_id: int, other: Annotated[int, Form()]) -> Response:
+          airframe_id: Id, other: Annotated[DbId, Form()]) -> Response:
     """``other`` is merged into this airframe, which keeps its name and active baseline."""
     def action() -> str:
         dropped = airframes.get(session=session, airframe_id=other).name
@@ -120,7 +128,7 @@ def merge(request: Request, session: SessionDep, settings: SettingsDep, principa
 
 @router.post("/flights/{log_id}/delete")
 def delete(request: Request, session: SessionDep, settings: SettingsDep, principal: MaintainerDep,
-           log_id: int) -> Response:
+           log_id: Id) -> Response:
     """Delete a log; back to its airframe (or the fleet), or to the log with the reason it stays."""
     log = history.flight(session=session, log_id=log_id).log
     back = f"/airframes/{log.airframe_id}" if log.airframe_id is not None else "/"

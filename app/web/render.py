@@ -3,7 +3,10 @@ that survive one redirect, redirects after a form POST, and the CSRF check of th
 
 from __future__ import annotations
 
+import hashlib
+import re
 import secrets
+from base64 import b64encode
 from collections.abc import Callable
 from typing import Any
 from urllib.parse import urlsplit
@@ -26,6 +29,20 @@ SECURITY_HEADERS = {
     "X-Content-Type-Options": "nosniff",
     "Referrer-Policy": "same-origin",
 }
+_INLINE_SCRIPT = re.compile(r"<script>(.*?)</script>", re.DOTALL)
+
+
+def docs_headers(html: str) -> dict[str, str]:
+    """The security headers of /docs (Swagger UI): its files come from this site as every page's do; the
+    one inline script that starts it runs by its hash, and its stylesheet draws icons from data: URLs."""
+    hashes = " ".join(f"'sha256-{b64encode(hashlib.sha256(s.encode()).digest()).decode()}'"
+                      for s in _INLINE_SCRIPT.findall(html))
+    return {**SECURITY_HEADERS,
+            "Content-Security-Policy": f"default-src 'self'; script-src 'self' {hashes}; "
+                                       "img-src 'self' data:; base-uri 'none'; form-action 'self'; "
+                                       "frame-ancestors 'none'"}
+
+
 ACTIVE = ("queued", "running")  # job statuses of a flight whose result is still to come
 REFRESH_S = 5  # how often a page showing such a flight reloads itself
 # what a form's user can put right: shown on the form's page; anything else gets the error page

@@ -2,15 +2,33 @@
 
 from __future__ import annotations
 
+import unicodedata
 from datetime import datetime
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic_core import PydanticCustomError
 
 Axis = Literal["x", "y", "z"]
 Verdict = Literal["healthy", "suspect", "fault", "unknown"]
 JobState = Literal["queued", "running", "done", "failed"]
 RoleName = Literal["viewer", "maintainer", "admin"]
+
+MAX_ID = 2**31 - 1  # the largest id PostgreSQL's integer column holds (SQLite's holds more)
+MAX_BASELINE_FLIGHTS = 1000
+_LINE_BREAKS = frozenset("\t\n\r")
+
+
+def _plain_text(text: str) -> str:
+    """Text as typed: NUL and other control characters (tabs and line breaks aside) and unpaired
+    surrogates are refused here; PostgreSQL would refuse NUL with a 500, and a page could not show them."""
+    if any(unicodedata.category(c) in ("Cc", "Cs") and c not in _LINE_BREAKS for c in text):
+        raise PydanticCustomError("control_characters", "must not contain control characters")
+    return text
+
+
+Text = Annotated[str, AfterValidator(_plain_text)]  # text a request brings in (refused: 400)
+DbId = Annotated[int, Field(ge=1, le=MAX_ID)]  # an id inside a body or form: one a row can have
 
 
 class Problem(BaseModel):
@@ -196,16 +214,17 @@ class BaselineOut(BaselineEvent):
 
 
 class BaselineIn(_In):
-    log_ids: list[int] = Field(min_length=1, description="healthy flights of this airframe")
-    note: str = ""
+    log_ids: list[DbId] = Field(min_length=1, max_length=MAX_BASELINE_FLIGHTS,
+                                description="healthy flights of this airframe")
+    note: Text = ""
 
 
 class RenameIn(_In):
-    name: str
+    name: Text
 
 
 class MergeIn(_In):
-    from_id: int = Field(description="the airframe that is merged into this one and then deleted")
+    from_id: DbId = Field(description="the airframe that is merged into this one and then deleted")
 
 
 # -- users and tokens --------------------------------------------------------------------------------
@@ -221,7 +240,7 @@ class UserOut(BaseModel):
 
 
 class UserIn(_In):
-    name: str
+    name: Text
     role: RoleName
     password: str | None = Field(default=None, description="none: the user works with API tokens only")
 
@@ -239,7 +258,7 @@ class TokenOut(BaseModel):
 
 
 class TokenIn(_In):
-    name: str
+    name: Text
     role: RoleName
 
 
