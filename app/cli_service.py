@@ -30,6 +30,8 @@ if TYPE_CHECKING:
 ROLES = ("viewer", "maintainer", "admin")  # app.db.models.ROLES, named here without importing SQLAlchemy
 ACTOR = "cli"
 SUPERVISE_S = 2.0
+PARENT_POLL_S = 1.0
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 Command = Callable[[argparse.Namespace], int]
 
 
@@ -111,6 +113,30 @@ def _migrate(_args: argparse.Namespace) -> int:
     return 0
 
 
+def _stop_with_parent(parent: int, stop: threading.Event) -> None:
+    """A worker that ``serve`` started stops when ``serve`` is gone, killed too: on Linux the kernel sends
+    it SIGTERM when its parent dies (PR_SET_PDEATHSIG); everywhere, and for a parent that died before
+    that was set, a thread sees that the parent changed."""
+    log = logging.getLogger("app.worker")
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            prctl = ctypes.CDLL(None, use_errno=True).prctl
+            prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # no prctl here: the thread below does it
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            if stop.wait(PARENT_POLL_S):
+                return
+        log.info("the serve process %d is gone: stopping", parent)
+        stop.set()
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
 @_service
 def _worker(args: argparse.Namespace) -> int:
     from app.db.engine import session_factory
@@ -122,6 +148,8 @@ def _worker(args: argparse.Namespace) -> int:
     _log_to_stderr()
     stop = threading.Event()
     stop_on_signals(stop)
+    if args.parent is not None:
+        _stop_with_parent(args.parent, stop)
     grace_s = GRACE_S if args.grace is None else args.grace
     run_worker(settings, stop=stop, max_jobs=args.max_jobs, idle_exit=args.exit_when_idle, grace_s=grace_s,
                factory=session_factory(engine))
@@ -172,7 +200,8 @@ def _token_create(args: argparse.Namespace) -> int:
 def _start_worker(settings: Settings) -> subprocess.Popen[bytes]:
     env = {**os.environ, "PROPWATCH_DATA_DIR": str(settings.data_dir.resolve()),
            "PROPWATCH_DATABASE_URL": settings.db_url}
-    return subprocess.Popen([sys.executable, "-m", "app.cli", "worker"], env=env)
+    return subprocess.Popen([sys.executable, "-m", "app.cli", "worker", "--parent", str(os.getpid())],
+                            env=env)
 
 
 def _stop_workers(workers: list[subprocess.Popen[bytes]]) -> None:
@@ -290,6 +319,8 @@ def add_service_commands(commands: argparse._SubParsersAction[argparse.ArgumentP
                         "back (app.worker.GRACE_S, 30)")
     worker.add_argument("--max-jobs", type=_count(1), default=None, metavar="N", help="exit after N jobs")
     worker.add_argument("--exit-when-idle", action="store_true", help="exit when no job is due")
+    # serve's own pid, given by serve: the worker stops when that process is no longer its parent
+    worker.add_argument("--parent", type=_count(1), default=None, help=argparse.SUPPRESS)
     worker.set_defaults(run=_worker)
 
     serve = commands.add_parser(

@@ -246,3 +246,52 @@ def test_serve_starts_a_worker_again_when_one_dies(data_dir: Path) -> None:
     assert serve.returncode == 0, err
     assert f"worker 0 (pid {victim}) exited with -9; starting another" in err or \
         f"worker 1 (pid {victim}) exited with -9; starting another" in err
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` still runs (a zombie waiting for its reaper does not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state not in ("Z", "X")
+
+
+def test_a_worker_exits_when_serve_is_killed(data_dir: Path) -> None:
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
+    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40,
+            "PROPWATCH_WORKER_POLL_S": "0.2"}
+    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "1"]
+    serve = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    orphans: set[int] = set()
+    try:
+        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz") and len(_children(serve.pid)) == 1,
+                 timeout_s=60)
+        orphans = _children(serve.pid)
+        serve.kill()  # SIGKILL: serve stops no one
+        serve.wait(timeout=30)
+        wait_for(lambda: not any(_alive(pid) for pid in orphans), timeout_s=30)
+    finally:
+        if serve.poll() is None:
+            serve.kill()
+            serve.wait()
+        for pid in orphans:  # a worker left running would outlive the test
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+def test_a_worker_stops_when_the_process_it_was_started_by_is_not_its_parent(migrated: None) -> None:
+    # the portable half of the above: the parent named on the command line is gone (here: never was it)
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    worker = subprocess.Popen([sys.executable, "-m", "app.cli", "worker", "--parent", str(gone.pid)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _, err = worker.communicate(timeout=30)
+    finally:
+        if worker.poll() is None:
+            worker.kill()
+            worker.communicate()
+    assert worker.returncode == 0, err
+    assert f"the serve process {gone.pid} is gone: stopping" in err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import logging
 import re
 import secrets
 from dataclasses import dataclass
@@ -10,6 +11,7 @@ from dataclasses import dataclass
 from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerificationError
 from sqlalchemy import select, update
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
 from app.db.models import ROLES, ApiToken, User, utcnow
@@ -20,6 +22,7 @@ TOKEN_PREFIX = "pw_"
 MIN_PASSWORD_CHARS = 10
 _NAME = re.compile(r"[A-Za-z0-9._-]{1,64}")
 _hasher = PasswordHasher()
+log = logging.getLogger(__name__)
 RANK: dict[str, int] = {role: rank for rank, role in enumerate(ROLES)}
 
 
@@ -108,14 +111,27 @@ def create_token(*, session: Session, name: str, role: str, created_by: int | No
 
 
 def principal_for_token(*, session: Session, token: str) -> Principal:
-    """The principal of a bearer token; AuthError for an unknown or revoked one."""
-    # one statement finds and stamps the token: a read followed by a write fails at once on SQLite
-    # ("database is locked") when another request wrote in between, as scripts running in parallel do
-    row = session.execute(
-        update(ApiToken).where(ApiToken.token_hash == _digest(token), ApiToken.revoked_at.is_(None))
-        .values(last_used_at=utcnow()).returning(ApiToken.name, ApiToken.role)
-        .execution_options(synchronize_session=False)
-    ).first()
+    """The principal of a bearer token; AuthError for an unknown or revoked one.
+
+    The token's ``last_used_at`` is stamped and committed on the way, best-effort: when the database
+    refuses the write (a full disk, a lock held past the busy timeout) the token is only looked up, with
+    a warning in the log, so reads go on working while writes cannot."""
+    digest = _digest(token)
+    valid = (ApiToken.token_hash == digest, ApiToken.revoked_at.is_(None))
+    try:
+        # one statement finds and stamps the token: a read followed by a write fails at once on SQLite
+        # ("database is locked") when another request wrote in between, as scripts running in parallel do
+        row = session.execute(
+            update(ApiToken).where(*valid).values(last_used_at=utcnow())
+            .returning(ApiToken.name, ApiToken.role).execution_options(synchronize_session=False)
+        ).first()
+        session.commit()
+    except OperationalError as err:
+        session.rollback()
+        row = session.execute(select(ApiToken.name, ApiToken.role).where(*valid)).first()
+        if row is not None:
+            log.warning("token %s: last_used_at not recorded, the database refused the write (%s)",
+                        row.name, str(err.orig).strip().splitlines()[0] if err.orig else type(err).__name__)
     if row is None:
         raise AuthError("the API token is not valid")
     return Principal(f"token:{row.name}", row.role, None, via_token=True)

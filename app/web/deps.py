@@ -72,19 +72,14 @@ async def _check_csrf(request: Request) -> None:
         raise ForbiddenError("the form has expired or did not come from this site; reload the page")
 
 
-def _token_principal(session: Session, token: str) -> Principal:
-    principal = users.principal_for_token(session=session, token=token)
-    session.commit()  # last_used_at
-    return principal
-
-
 async def current_principal(request: Request, session: SessionDep) -> Principal:
     """The caller, or AuthError (401). The database is asked from the thread pool: a query waiting for
     a lock (the token's UPDATE on a busy SQLite file) must not stall the event loop, and every request
     with it."""
     header = request.headers.get("authorization", "")
     if header.lower().startswith("bearer "):
-        return await run_in_threadpool(_token_principal, session, header[7:].strip())
+        return await run_in_threadpool(users.principal_for_token, session=session,
+                                      token=header[7:].strip())
     user_id = request.session.get("user_id")
     if not isinstance(user_id, int):
         raise AuthError("log in, or send an API token as 'Authorization: Bearer <token>'")

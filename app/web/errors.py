@@ -1,6 +1,7 @@
 """The one place where propwatch's errors become HTTP answers: ``{"detail": str}`` for the API, a
 page for browsers (and a redirect to the login page when they are not logged in). A database that
-cannot be reached, or stays locked past its busy timeout, is a 503."""
+cannot be reached, or stays locked past its busy timeout, is a 503; one that refuses a write because
+its disk is full is a 507."""
 
 from __future__ import annotations
 
@@ -29,6 +30,20 @@ from app.web.render import SECURITY_HEADERS
 
 log = logging.getLogger(__name__)
 UNAVAILABLE = "the database is unavailable or busy; try again shortly"
+DISK_FULL = "the server's disk is full: nothing was stored; reads still work, try writing again later"
+SQLITE_FULL = 13  # sqlite3.SQLITE_FULL, "database or disk is full"
+PG_DISK_FULL = "53100"  # PostgreSQL's SQLSTATE disk_full
+
+
+def disk_full(err: Exception) -> bool:
+    """Whether the database refused a write because its disk is full (SQLite or PostgreSQL)."""
+    orig = getattr(err, "orig", None)
+    if orig is None:
+        return False
+    text = str(orig)
+    return (getattr(orig, "sqlite_errorcode", None) == SQLITE_FULL
+            or getattr(orig, "sqlstate", None) == PG_DISK_FULL
+            or "database or disk is full" in text or "No space left on device" in text)
 
 STATUS: dict[type[PropwatchError], int] = {
     LogFormatError: 400,
@@ -112,6 +127,9 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(OperationalError)
     @app.exception_handler(PoolTimeoutError)
     async def _database_error(request: Request, err: Exception) -> Response:
+        if disk_full(err):
+            log.error("%s %s: the database's disk is full", request.method, request.url.path, exc_info=err)
+            return _answer(request, 507, DISK_FULL)
         log.error("%s %s: the database cannot be used", request.method, request.url.path, exc_info=err)
         return _answer(request, 503, UNAVAILABLE)
 
