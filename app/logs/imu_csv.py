@@ -18,6 +18,7 @@ from itertools import repeat
 import numpy as np
 
 from app.errors import LogFormatError
+from app.logs.files import read_bytes
 from app.logs.model import AccelStream, FlightLog, FloatArray, Identity
 from app.logs.plausibility import ACCEL_LIMIT_MPS2, STANDARD_GRAVITY, clean
 
@@ -159,11 +160,7 @@ def _time_s(texts: list[str], unit: str | None) -> FloatArray:
 
 
 def _read_text(path: str) -> str:
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read()
-    except OSError as err:
-        raise LogFormatError(f"cannot read file: {err.strerror or err}") from None
+    data = read_bytes(path)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as err:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import struct
 
 from app.errors import LogFormatError
+from app.logs.files import read_bytes
 from app.logs.imu_csv import csv_header, imu_columns
 from app.logs.model import LogFormat
 
@@ -52,11 +53,7 @@ def _tlog_records(head: bytes) -> int:
 
 def sniff(path: str) -> LogFormat:
     """The log format of ``path``; LogFormatError naming what the file looks like otherwise."""
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(SNIFF_BYTES)
-    except OSError as err:
-        raise LogFormatError(f"cannot read file: {err.strerror or err}") from None
+    head = read_bytes(path, SNIFF_BYTES)
     if not head:
         raise LogFormatError("empty file")
     if head.startswith(ULOG_MAGIC):

@@ -20,6 +20,7 @@ import numpy.typing as npt
 from pymavlink.dialects.v20 import ardupilotmega as dialect
 
 from app.errors import LogFormatError
+from app.logs.files import read_bytes
 from app.logs.identity import identity_from_text
 from app.logs.mavlink_frames import Columns, Frames, IntArray, decode, scan_frames
 from app.logs.model import AccelStream, FlightLog, FloatArray, Identity, Interval, ModeInterval, Series
@@ -68,11 +69,7 @@ class _Table:
 
 
 def read_tlog(path: str) -> FlightLog:
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as err:
-        raise LogFormatError(f"cannot read {path}: {err.strerror or err}") from err
+    data = read_bytes(path)
     frames = scan_frames(data)
     if not len(frames):
         raise LogFormatError("no valid MAVLink frames found")
