@@ -113,7 +113,8 @@ def _to_grey(canvas: U8, params: SdpParams) -> U8:
 def _pixel(coordinate: npt.NDArray[np.floating[Any]], fine: int) -> npt.NDArray[np.int32]:
     """Fine-canvas index of coordinates in [-1, 1]; 1 itself falls in the last pixel."""
     scale = coordinate.dtype.type(0.5 * fine)
-    return np.minimum(((coordinate + 1) * scale).astype(np.int32), fine - 1)
+    index: npt.NDArray[np.int32] = np.minimum(((coordinate + 1) * scale).astype(np.int32), fine - 1)
+    return index
 
 
 def rasterize(x: F64, y: F64, params: SdpParams = SdpParams()) -> U8:

@@ -46,7 +46,8 @@ class Vibration:
 def imbalance_kgm(airframe: Airframe, damage: Damage | None) -> C128:
     """Each rotor's total static imbalance as U * exp(i angle), kg*m: residual plus damage."""
     props = airframe.props
-    total = np.asarray(props.imbalance_gmm, np.complex128) * np.exp(1j * np.asarray(props.angle_rad)) * GMM
+    phase = np.exp(1j * np.asarray(props.angle_rad))
+    total: C128 = np.asarray(props.imbalance_gmm, np.complex128) * phase * GMM
     if damage is not None and damage.imbalance_gmm:
         total[damage.rotor - 1] += damage.imbalance_gmm * GMM * np.exp(1j * damage.angle_rad)
     return total
