@@ -144,12 +144,13 @@ def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()
     for log in logs:
         windows = hover_windows(log, cfg.hover)
         stream = _stream_like(log, source)
-        if stream is None or not windows or stream.rate_hz < MIN_RATE_HZ:
+        rate = stream.rate_hz if stream is not None else 0.0  # a median over every sample: once
+        if stream is None or not windows or rate < MIN_RATE_HZ:
             sizes.append(0)
             continue
         if not samples:
             samples = segment_length(stream, cfg.segment_s)
-        segs = cut_segments(stream, windows, samples)
+        segs = cut_segments(stream, windows, samples, rate)
         sizes.append(len(segs))
         if len(segs):
             source = source or segs.source
