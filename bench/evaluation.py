@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from labelled import Airframe, real_airframes, sim_airframe
 
-from app.analysis.baseline import pooled_between
+from app.analysis.baseline import AxisBaseline, pooled_between
 from app.analysis.pipeline import (
     AnalysisConfig,
     Baseline,
@@ -77,7 +77,7 @@ REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"
 
 
 def _rescaled(engine: Baseline, axis: str, prior_scale: float, k_suspect: float | None = None,
-              k_fault: float | None = None):  # noqa: ANN202 - an AxisBaseline
+              k_fault: float | None = None) -> AxisBaseline:
     ref = engine.axes[axis]
     # prior_scale is relative to the measured prior; the shipped one is PRIOR_MARGIN times that
     prior = ref.between_prior * prior_scale / PRIOR_MARGIN

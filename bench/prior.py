@@ -17,6 +17,7 @@ import math
 import os
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -60,9 +61,12 @@ def main() -> None:
     parser.add_argument("--realdata", type=Path, default=REALDATA)
     parser.add_argument("--sim", type=int, default=5, help="simulated healthy flights per quad (default 5)")
     parser.add_argument("--sim-dir", type=Path, help="keep (and reuse) the simulated logs here")
+    parser.add_argument("--max-tilt-deg", type=float, help="another tilt limit of the hover rules")
     args = parser.parse_args()
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
     cfg = AnalysisConfig()
+    if args.max_tilt_deg is not None:
+        cfg = replace(cfg, hover=replace(cfg.hover, max_tilt_deg=args.max_tilt_deg))
     frames = real_airframes(args.realdata)
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.sim_dir or Path(tmp)

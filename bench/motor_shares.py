@@ -1,0 +1,79 @@
+"""The motor outputs on the labelled propcut quad: the second opinion's thresholds come from this.
+
+    python bench/motor_shares.py [--realdata ../shared/realdata]
+
+Every baseline of one or two healthy flights against every other flight: the hottest motor's share
+change against the baseline's shares (app/analysis/rotors.py), and each healthy flight's two halves
+(split where half its steady time has passed) against each other. Prints Markdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import os
+import sys
+from pathlib import Path
+
+from app.analysis.hover import HoverWindow, hover_windows
+from app.analysis.rotors import RotorSummary, combine, motor_count, second_opinion, summarize
+from app.logs import FlightLog, read_log
+
+REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"
+HEALTHY = ("good_prop_hover_1", "good_prop_hover_2", "good_prop_straight_line_1")
+CUT = ("5_mm_cut_hover_1", "10_mm_cut_hover_1", "20_mm_cut_hover_1", "25_mm_cut_hover_1",
+       "25_mm_cut_straight_line_1")
+
+
+def _summary(log: FlightLog, windows: list[HoverWindow]) -> RotorSummary:
+    stream = log.best_accel()
+    assert stream is not None
+    return summarize(log, windows, stream)
+
+
+def _cell(flight: RotorSummary, base: RotorSummary, log: FlightLog) -> str:
+    signal = second_opinion(flight, base, motor_count(log)).signals[0]
+    if signal.value is None:
+        return "-"
+    rotor = second_opinion(flight, base, motor_count(log)).suspect_rotor
+    return f"m{rotor} {signal.value:+.1f}" if rotor else f"{signal.value:+.1f}"
+
+
+def _halves(windows: list[HoverWindow]) -> tuple[list[HoverWindow], list[HoverWindow]]:
+    half, seen, split = sum(w.duration_s for w in windows) / 2, 0.0, windows[-1].end_s
+    for w in windows:
+        if seen + w.duration_s >= half:
+            split = w.start_s + half - seen
+            break
+        seen += w.duration_s
+    first = [HoverWindow(w.start_s, min(w.end_s, split), w.reason) for w in windows if w.start_s < split]
+    second = [HoverWindow(max(w.start_s, split), w.end_s, w.reason) for w in windows if w.end_s > split]
+    return first, second
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--realdata", type=Path, default=REALDATA)
+    args = parser.parse_args()
+    print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
+    logs = {n: read_log(args.realdata / "propcut" / f"{n}.BIN") for n in HEALTHY + CUT}
+    summaries = {n: _summary(log, hover_windows(log)) for n, log in logs.items()}
+    names = list(logs)
+    print("Hottest motor and its share change (%) against the baseline's shares.\n")
+    print("| baseline | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(names))
+    for size in (1, 2):
+        for chosen in itertools.combinations(HEALTHY, size):
+            base = combine([summaries[n] for n in chosen])
+            cells = ["·" if n in chosen else _cell(summaries[n], base, logs[n]) for n in names]
+            print(f"| {' + '.join(chosen)} | " + " | ".join(cells) + " |")
+    print("\nHalves of each healthy flight, each against the other.\n")
+    print("| flight | second against first | first against second |")
+    print("|---|---|---|")
+    for name in HEALTHY:
+        first, second = (_summary(logs[name], w) for w in _halves(hover_windows(logs[name])))
+        print(f"| {name} | {_cell(second, first, logs[name])} | {_cell(first, second, logs[name])} |")
+
+
+if __name__ == "__main__":
+    main()
