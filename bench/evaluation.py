@@ -1,14 +1,14 @@
 """Leave-flights-out evaluation over every labelled airframe: how the defaults are chosen.
 
-    python bench/evaluation.py [--realdata ../shared/realdata] [--sim N] [--grid]
+    python bench/evaluation.py [--realdata ../shared/realdata] [--sim N] [--sim-seeds 1-6] [--grid]
 
 For each airframe, every baseline of one or two of its healthy flights; every other flight of it scored
 against each. Per airframe: healthy scorings called fault / suspect, damaged scorings flagged (suspect or
 fault), flights unknown, and the z-axis AUC of the deviation d (damaged against healthy scorings). With
 ``--grid``, the totals under other priors and decision limits, from the same similarities (the
 thresholds are recomputed, the patterns are not redrawn). ``--sim N`` adds a simulated quad at 25 and at
-400 Hz with N healthy and N damaged flights that differ like real ones (bench/labelled.py). Prints
-Markdown.
+400 Hz with N healthy and N damaged flights that differ like real ones (bench/labelled.py), per fleet
+of ``--sim-seeds`` (each seed its own airframe and flight conditions). Prints Markdown.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from labelled import Airframe, real_airframes, sim_airframe
+from labelled import Airframe, real_airframes, seed_list, sim_fleets
 
 from app.analysis.baseline import AxisBaseline, pooled_between
 from app.analysis.pipeline import (
@@ -58,13 +58,13 @@ class Scoring:
         return (ref.healthy_mean - score.similarity) / ref.flight_std(score.segments / self.engine.group_size)
 
     def verdict(self, prior_scale: float = PRIOR_MARGIN, k_suspect: float | None = None,
-                k_fault: float | None = None, thin: bool | None = None) -> str:
+                k_fault: float | None = None, thin: bool | None = None, floor: float | None = None) -> str:
         """The verdict under another prior and other limits; ``thin=False`` lifts the thin-baseline cap."""
         if not self.result.axes:
             return "unknown"
         scores = {}
         for axis, score in self.result.axes.items():
-            ref = _rescaled(self.engine, axis, prior_scale, k_suspect, k_fault)
+            ref = _rescaled(self.engine, axis, prior_scale, k_suspect, k_fault, floor)
             groups = score.segments / self.engine.group_size
             scores[axis] = replace(score, threshold=ref.threshold(groups),
                                    suspect_below=ref.suspect_below(groups))
@@ -77,10 +77,10 @@ REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"
 
 
 def _rescaled(engine: Baseline, axis: str, prior_scale: float, k_suspect: float | None = None,
-              k_fault: float | None = None) -> AxisBaseline:
+              k_fault: float | None = None, floor: float | None = None) -> AxisBaseline:
     ref = engine.axes[axis]
     # prior_scale is relative to the measured prior; the shipped one is PRIOR_MARGIN times that
-    prior = ref.between_prior * prior_scale / PRIOR_MARGIN
+    prior = max(ref.between_prior * prior_scale / PRIOR_MARGIN, ref.between_floor if floor is None else floor)
     between = pooled_between(prior, ref.between_measured, ref.flights, engine.config.prior_weight)
     return replace(ref, between_std=between, k_suspect=k_suspect or ref.k_suspect,
                    k_fault=k_fault or ref.k_fault)
@@ -149,6 +149,14 @@ def summary_table(by_frame: dict[str, list[Scoring]], frames: dict[str, Airframe
         print(f"| {label} | {c['healthy']} | {c['h_fault']} | {_pct(c['h_suspect'], c['healthy'])} "
               f"| {_pct(c['d_flagged'], c['damaged'])} | {c['d_fault']} | {c['h_unknown']}/{c['d_unknown']} "
               f"| {auc(hz, dz):.2f} | {auc(hm, dm):.2f} |")
+    for rate in (25, 400):
+        part = [s for name, sc in by_frame.items() if name.startswith(f"sim quad {rate} Hz") for s in sc]
+        fleets = sum(name.startswith(f"sim quad {rate} Hz") for name in by_frame)
+        if fleets > 1:
+            c = counts(part)
+            print(f"| *sim quad {rate} Hz, {fleets} fleets* | {c['healthy']} | {c['h_fault']} "
+                  f"| {_pct(c['h_suspect'], c['healthy'])} | {_pct(c['d_flagged'], c['damaged'])} "
+                  f"| {c['d_fault']} | {c['h_unknown']}/{c['d_unknown']} | | |")
     print(f"| **total** | {total['healthy']} | {total['h_fault']} "
           f"| {_pct(total['h_suspect'], total['healthy'])} "
           f"| {_pct(total['d_flagged'], total['damaged'])} | {total['d_fault']} "
@@ -168,26 +176,29 @@ def detail_table(scorings: list[Scoring]) -> None:
 
 
 def grid_table(scorings: list[Scoring]) -> None:
-    """Real and simulated airframes apart (the simulated damage at 25 Hz is invisible by construction),
-    and the airframe with the largest share of healthy scorings called suspect."""
+    """Real and simulated airframes apart, the simulated ones per IMU rate (their damage at 25 Hz is
+    invisible by construction), and the airframe with the largest share of healthy scorings suspect."""
     real = [s for s in scorings if not s.airframe.startswith("sim")]
-    sim = [s for s in scorings if s.airframe.startswith("sim")]
+    sims = [[s for s in scorings if s.airframe.startswith(f"sim quad {r} Hz")] for r in (25, 400)]
     frames = sorted({s.airframe for s in scorings})
-    print("| prior x | suspect d > | real: healthy fault (without the thin rule) | real: healthy suspect "
-          "| worst airframe: healthy suspect | real: damaged flagged | sim: healthy suspect "
-          "| sim: damaged flagged |")
-    print("|---|---|---|---|---|---|---|---|")
-    for scale, ks in itertools.product((0.75, 1.0, 1.25, 1.5), (1.5, 1.75, 2.0, 2.5)):
-        kw: dict[str, float | bool] = {"prior_scale": scale, "k_suspect": ks}
-        r, m = counts(real, **kw), counts(sim, **kw)
+    print("| prior x | floor | suspect d > | real: healthy fault (without the thin rule) "
+          "| real: healthy suspect | worst airframe: healthy suspect | real: damaged flagged "
+          "| sim 25 Hz: healthy suspect / damaged flagged | sim 400 Hz: healthy suspect / damaged flagged |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for scale, floor, ks in itertools.product((1.0, 1.25, 1.5, 2.0), (0.0, 0.1, 0.15, 0.2), (1.5, 2.0)):
+        kw: dict[str, float | bool] = {"prior_scale": scale, "k_suspect": ks, "floor": floor}
+        r = counts(real, **kw)
+        m = [counts(part, **kw) if part else None for part in sims]
         uncapped = counts(real, **kw, thin=False)["h_fault"]
         shares = {f: counts([s for s in scorings if s.airframe == f], **kw) for f in frames}
         worst = max((f for f in frames if shares[f]["healthy"]),
                     key=lambda f: shares[f]["h_suspect"] / shares[f]["healthy"])
         w = shares[worst]
-        print(f"| {scale:g} | {ks:g} | {r['h_fault']} ({uncapped}) | {_pct(r['h_suspect'], r['healthy'])} "
-              f"| {worst}: {_pct(w['h_suspect'], w['healthy'])} | {_pct(r['d_flagged'], r['damaged'])} "
-              f"| {_pct(m['h_suspect'], m['healthy'])} | {_pct(m['d_flagged'], m['damaged'])} |")
+        cells = [f"{_pct(c['h_suspect'], c['healthy'])} / {_pct(c['d_flagged'], c['damaged'])}" if c else "-"
+                 for c in m]
+        print(f"| {scale:g} | {floor:g} | {ks:g} | {r['h_fault']} ({uncapped}) "
+              f"| {_pct(r['h_suspect'], r['healthy'])} | {worst}: {_pct(w['h_suspect'], w['healthy'])} "
+              f"| {_pct(r['d_flagged'], r['damaged'])} | {cells[0]} | {cells[1]} |")
 
 
 HOVER_VARIANTS = {
@@ -226,8 +237,9 @@ def main() -> None:
     parser.add_argument("--realdata", type=Path, default=REALDATA)
     parser.add_argument("--sim", type=int, default=0, help="simulated flights per label (default: none)")
     parser.add_argument("--sim-dir", type=Path, help="keep (and reuse) the simulated logs here")
+    parser.add_argument("--sim-seeds", default="7", help="simulated fleets, e.g. 1-6 (default 7)")
     parser.add_argument("--grid", action="store_true", help="totals under other priors and limits")
-    parser.add_argument("--detail", action="store_true", help="one row per scoring")
+    parser.add_argument("--detail", action="store_true", help="one row per scoring of a real airframe")
     parser.add_argument("--hover", action="store_true", help="totals under other hover rules")
     args = parser.parse_args()
     start = time.perf_counter()
@@ -236,7 +248,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.sim_dir or Path(tmp)
         if args.sim:
-            frames += [sim_airframe(args.sim, seed=7, imu_rate_hz=rate, folder=folder) for rate in (25, 400)]
+            frames += sim_fleets(args.sim, seed_list(args.sim_seeds), folder)
     cfg = AnalysisConfig()
     by_frame: dict[str, list[Scoring]] = {}
     for frame in frames:
@@ -252,7 +264,7 @@ def main() -> None:
     everything = [s for v in by_frame.values() for s in v]
     if args.detail:
         print()
-        detail_table(everything)
+        detail_table([s for s in everything if not s.airframe.startswith("sim")])
     if args.grid:
         print()
         grid_table(everything)

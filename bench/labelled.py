@@ -106,4 +106,18 @@ def sim_airframe(flights: int, seed: int, imu_rate_hz: int, folder: Path) -> Air
             simulate_flight(path, options)
         name = f"{'damaged' if is_damaged else 'healthy'} {k:02d} ({options.imbalance_gmm:g} g*mm)"
         (damaged if is_damaged else healthy)[name] = read_log(path)
-    return Airframe(f"sim quad {imu_rate_hz} Hz", healthy, damaged)
+    return Airframe(f"sim quad {imu_rate_hz} Hz, fleet {seed}", healthy, damaged)
+
+
+def sim_fleets(flights: int, seeds: list[int], folder: Path) -> list[Airframe]:
+    """A simulated quad at 25 and at 400 Hz per seed (each seed its own airframe and conditions)."""
+    return [sim_airframe(flights, seed, rate, folder) for seed in seeds for rate in (25, 400)]
+
+
+def seed_list(text: str) -> list[int]:
+    """``1-6`` or ``1,2,7``: the simulated fleets to use."""
+    out: list[int] = []
+    for part in text.split(","):
+        first, _, last = part.partition("-")
+        out += list(range(int(first), int(last or first) + 1))
+    return out

@@ -21,7 +21,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from labelled import Airframe, real_airframes, sim_airframe
+from labelled import Airframe, real_airframes, seed_list, sim_fleets
 
 from app.analysis.baseline import MEDIAN_SPREAD
 from app.analysis.pipeline import AnalysisConfig, analyze_flight, build_baseline
@@ -61,6 +61,7 @@ def main() -> None:
     parser.add_argument("--realdata", type=Path, default=REALDATA)
     parser.add_argument("--sim", type=int, default=5, help="simulated healthy flights per quad (default 5)")
     parser.add_argument("--sim-dir", type=Path, help="keep (and reuse) the simulated logs here")
+    parser.add_argument("--sim-seeds", default="7", help="simulated fleets, e.g. 1-6 (default 7)")
     parser.add_argument("--max-tilt-deg", type=float, help="another tilt limit of the hover rules")
     args = parser.parse_args()
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
@@ -71,7 +72,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.sim_dir or Path(tmp)
         if args.sim:
-            frames += [sim_airframe(args.sim, seed=7, imu_rate_hz=rate, folder=folder) for rate in (25, 400)]
+            frames += sim_fleets(args.sim, seed_list(args.sim_seeds), folder)
     print("| airframe | healthy flights | pairs | between std x/y/z | as x within std x/y/z | pooled |")
     print("|---|---|---|---|---|---|")
     pooled_abs: dict[str, list[float]] = {a: [] for a in AXES}
@@ -91,11 +92,13 @@ def main() -> None:
         print(f"| {label} | {len(frame.healthy)} | {pairs} "
               f"| {'/'.join(f'{v:.3f}' for v in absolute)} | {'/'.join(f'{v:.2f}' for v in relative)} "
               f"| {'no' if frame.halves else 'yes'} |")
+    largest = [math.sqrt(max(pooled_abs[a])) if pooled_abs[a] else math.nan for a in AXES]
     prior = [_rms(pooled_abs[a]) for a in AXES]
     ratio = [_rms(pooled_rel[a]) for a in AXES]
     print("\nPrior (RMS over the pooled airframes): between std x/y/z "
           f"{'/'.join(f'{v:.3f}' for v in prior)}; "
-          f"as a multiple of the within std {'/'.join(f'{v:.2f}' for v in ratio)}")
+          f"as a multiple of the within std {'/'.join(f'{v:.2f}' for v in ratio)}; the largest "
+          f"airframe's between std x/y/z {'/'.join(f'{v:.3f}' for v in largest)}")
 
 
 if __name__ == "__main__":
