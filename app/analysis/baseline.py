@@ -106,6 +106,7 @@ class AxisBaseline:
     between_prior: float = 0.0
     between_measured: float | None = None  # leave-one-flight-out, with two or more baseline flights
     flights: int = 1
+    between_floor: float = 0.0  # the least between-flight spread the prior stands for
 
     @property
     def healthy_mean(self) -> float:
@@ -175,6 +176,7 @@ def build_axis(
     *,
     group_size: int,
     between_ratio: float,
+    between_floor: float = 0.0,
     k_fault: float,
     k_suspect: float,
     flights: Sequence[int] | None = None,
@@ -183,7 +185,8 @@ def build_axis(
     """Reference, held-out spread and between-flight spread; at least two groups' worth of segments are
     needed. ``flights`` gives each baseline flight's number of segments, in order (one flight when None);
     the prior for the between-flight spread is ``between_ratio`` times the within-flight group std (a
-    ratio carries over between image sizes and sample rates, where similarities have other scales)."""
+    ratio carries over between image sizes and sample rates, where similarities have other scales), and
+    never less than ``between_floor``."""
     count = segments.shape[0]
     if group_size < 1 or count < 2 * group_size:
         raise AnalysisError(
@@ -203,7 +206,7 @@ def build_axis(
     measured, held_out = (_leave_flight_out(grey, sizes, group_size, float(np.mean(healthy)), within)
                           if len(sizes) > 1 else (None, 0))
     prior = between_ratio * within
-    pooled = pooled_between(prior, measured, held_out, prior_weight)
+    pooled = pooled_between(max(prior, between_floor), measured, held_out, prior_weight)
     return AxisBaseline(binary_matrix(reference_grey), reference_grey, value_range, group_size,
                         healthy, pooled, k_fault, k_suspect, between_prior=prior,
-                        between_measured=measured, flights=len(sizes))
+                        between_measured=measured, flights=len(sizes), between_floor=between_floor)

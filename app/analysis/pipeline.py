@@ -14,7 +14,7 @@ from app.analysis import ENGINE_VERSION
 from app.analysis.baseline import AxisBaseline, Range, build_axis, greys, pattern, robust_range
 from app.analysis.evidence import MIN_RATE_HZ, Evidence, unknown_reason
 from app.analysis.hover import HoverConfig, HoverWindow, hover_report, hover_windows
-from app.analysis.prior import BETWEEN_FLIGHT_PRIOR
+from app.analysis.prior import BETWEEN_FLIGHT_PRIOR, BETWEEN_FLOOR
 from app.analysis.rotors import (
     RotorSummary,
     SecondOpinion,
@@ -36,7 +36,7 @@ U8 = npt.NDArray[np.uint8]
 
 @dataclass(frozen=True)
 class AnalysisConfig:
-    """The defaults are chosen in docs/method.md from bench/detection.py and bench/detection_sim.py."""
+    """The defaults are chosen in docs/method.md from bench/evaluation.py and bench/prior.py."""
 
     mode: Mode = "baseline"
     segment_s: float = 2.0
@@ -44,6 +44,7 @@ class AnalysisConfig:
     sdp: SdpParams = field(default_factory=lambda: SdpParams(image_px=20))
     hover: HoverConfig = field(default_factory=HoverConfig)
     between_prior: tuple[float, float, float] = BETWEEN_FLIGHT_PRIOR  # x, y, z: times the within std
+    between_floor: float = BETWEEN_FLOOR  # and never below this (similarity units)
     prior_weight: float = 2.0  # the prior counts as this many degrees of freedom of a measured spread
     thin_below_flights: int = 3  # a baseline of fewer flights can call a flight suspect, never fault
     # A flight is scored on at most this many segments (256 s of 2 s ones), evenly spread over its steady
@@ -172,7 +173,7 @@ def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()
         data = np.concatenate([p.axes[axis] for p in parts])
         value_range = robust_range(data) if cfg.mode == "baseline" else Range()
         axes[axis] = build_axis(data, cfg.sdp, value_range, group_size=group, between_ratio=prior,
-                                k_fault=cfg.k_fault, k_suspect=cfg.k_suspect,
+                                between_floor=cfg.between_floor, k_fault=cfg.k_fault, k_suspect=cfg.k_suspect,
                                 flights=[len(p) for p in parts], prior_weight=cfg.prior_weight)
     return Baseline(tuple(log.path for log in logs), parts[0].source, rate, samples, cfg, axes, tuple(sizes),
                     combine(summaries))

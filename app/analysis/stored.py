@@ -1,18 +1,20 @@
 """Baselines as plain JSON-able dicts, so the service can keep them and score against them later.
 
 The dict names the engine version that built it; a baseline of another engine is refused rather
-than silently scored with different rules.
+than silently scored with different rules. Engine 0.3 baselines hold the same patterns and prior
+ratios as 0.4 ones; they are read with 0.4's between-flight floor applied, so nobody has to rebuild
+them.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from typing import Any
 
 import numpy as np
 
 from app.analysis import ENGINE_VERSION
-from app.analysis.baseline import AxisBaseline, Range
+from app.analysis.baseline import AxisBaseline, Range, pooled_between
 from app.analysis.hover import HoverConfig
 from app.analysis.pipeline import AnalysisConfig, Baseline
 from app.analysis.rotors import RotorSummary
@@ -33,6 +35,7 @@ def _axis_dict(axis: AxisBaseline) -> dict[str, Any]:
         "between_prior": axis.between_prior,
         "between_measured": axis.between_measured,
         "flights": axis.flights,
+        "between_floor": axis.between_floor,
     }
 
 
@@ -64,19 +67,36 @@ def _axis(data: dict[str, Any]) -> AxisBaseline:
         between_prior=float(data["between_prior"]),
         between_measured=None if data["between_measured"] is None else float(data["between_measured"]),
         flights=int(data["flights"]),
+        between_floor=float(data.get("between_floor", 0.0)),
     )
+
+
+def _with_floor(axis: AxisBaseline, flight_segments: tuple[int, ...], config: AnalysisConfig) -> AxisBaseline:
+    """An engine 0.3 axis under 0.4's rules: its prior raised to the floor, pooled again with what its
+    flights measured (the flights a leave-one-out could hold out, as building it counted them)."""
+    sizes = [n for n in flight_segments if n]
+    total, group = sum(sizes), axis.group_size
+    held_out = sum(n >= group and total - n >= group for n in sizes) if len(sizes) > 1 else 0
+    floor = config.between_floor
+    between = pooled_between(max(axis.between_prior, floor), axis.between_measured, held_out,
+                             config.prior_weight)
+    return replace(axis, between_std=between, between_floor=floor)
+
+
+UPGRADABLE = {"0.3"}
 
 
 def baseline_from_dict(data: dict[str, Any]) -> Baseline:
     """The Baseline a dict of ``baseline_to_dict`` describes; AnalysisError for another engine's."""
-    if data.get("engine") != ENGINE_VERSION:
+    engine = data.get("engine")
+    if engine != ENGINE_VERSION and engine not in UPGRADABLE:
         raise AnalysisError(f"the baseline was built by engine {data.get('engine')}, this is engine "
                             f"{ENGINE_VERSION}: build it again from its flights")
     config = dict(data["config"])
     config["sdp"] = SdpParams(**config["sdp"])
     config["hover"] = HoverConfig(**config["hover"])
     config["between_prior"] = tuple(float(v) for v in config["between_prior"])
-    return Baseline(
+    baseline = Baseline(
         files=tuple(data["files"]),
         source=str(data["source"]),
         rate_hz=float(data["rate_hz"]),
@@ -86,3 +106,8 @@ def baseline_from_dict(data: dict[str, Any]) -> Baseline:
         flight_segments=tuple(int(n) for n in data["flight_segments"]),
         rotors=None if data["rotors"] is None else RotorSummary.from_dict(data["rotors"]),
     )
+    if engine == ENGINE_VERSION:
+        return baseline
+    axes = {name: _with_floor(axis, baseline.flight_segments, baseline.config)
+            for name, axis in baseline.axes.items()}
+    return replace(baseline, axes=axes)

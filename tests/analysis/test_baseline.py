@@ -29,9 +29,9 @@ def _noise(seed: int, count: int, n: int = 200, scale: float = 1.0) -> np.ndarra
 
 
 def _axis(segments: np.ndarray, value_range: Range, group_size: int = 2, between_ratio: float = 1.0,
-          flights: list[int] | None = None) -> AxisBaseline:
+          flights: list[int] | None = None, between_floor: float = 0.0) -> AxisBaseline:
     return build_axis(segments, PARAMS, value_range, group_size=group_size, between_ratio=between_ratio,
-                      k_fault=3.0, k_suspect=2.0, flights=flights)
+                      between_floor=between_floor, k_fault=3.0, k_suspect=2.0, flights=flights)
 
 
 def test_identical_segments_are_perfectly_similar_and_the_spread_has_a_floor() -> None:
@@ -53,6 +53,19 @@ def test_a_flight_of_more_groups_gets_a_tighter_threshold_down_to_the_between_fl
     assert spreads[0] == pytest.approx(math.hypot(MEDIAN_SPREAD * axis.healthy_std, between))
     assert spreads[-1] == pytest.approx(between, abs=1e-6)
     assert axis.threshold(4) < axis.suspect_below(4) < axis.healthy_mean
+
+
+def test_the_prior_never_assumes_flights_differ_less_than_the_floor() -> None:
+    segments = _noise(2, 12)
+    ratio_only = _axis(segments, robust_range(segments), between_ratio=1.5)
+    assert ratio_only.between_std == pytest.approx(1.5 * ratio_only.healthy_std)
+    assert ratio_only.between_std < 0.5
+    floored = _axis(segments, robust_range(segments), between_ratio=1.5, between_floor=0.5)
+    assert floored.between_std == 0.5 and floored.between_floor == 0.5
+    assert floored.between_prior == ratio_only.between_prior  # the ratio part is kept as measured
+    assert floored.threshold(4) < ratio_only.threshold(4)
+    low = _axis(segments, robust_range(segments), between_ratio=1.5, between_floor=0.001)
+    assert low.between_std == ratio_only.between_std  # a floor below the ratio prior changes nothing
 
 
 def test_the_measured_between_flight_spread_is_pooled_with_the_prior() -> None:

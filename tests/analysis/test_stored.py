@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from app.analysis.baseline import pooled_between
 from app.analysis.pipeline import analyze_flight, build_baseline
 from app.analysis.stored import baseline_from_dict, baseline_to_dict
 from app.errors import AnalysisError
@@ -29,3 +30,24 @@ def test_a_baseline_of_another_engine_is_refused() -> None:
     data = baseline_to_dict(baseline) | {"engine": "0.0"}
     with pytest.raises(AnalysisError, match="built by engine 0.0"):
         baseline_from_dict(data)
+
+
+def test_an_engine_0_3_baseline_is_read_with_the_between_flight_floor() -> None:
+    logs = [read_log(realdata_path(f"propcut/good_prop_hover_{n}.BIN")) for n in (1, 2)]
+    current = build_baseline(logs)
+    old = baseline_to_dict(current) | {"engine": "0.3"}
+    # as engine 0.3 stored it: no floor in the config or the axes, the ratio prior alone pooled
+    old["config"] = {k: v for k, v in old["config"].items() if k != "between_floor"}
+    for axis in old["axes"].values():
+        del axis["between_floor"]
+        axis["between_std"] = pooled_between(axis["between_prior"], axis["between_measured"], 2, 2.0)
+    assert any(old["axes"][a]["between_std"] < current.axes[a].between_std for a in old["axes"])  # it binds
+    upgraded = baseline_from_dict(json.loads(json.dumps(old)))
+    assert upgraded.config == current.config
+    for name, axis in upgraded.axes.items():
+        assert axis.between_floor == current.config.between_floor > 0
+        assert axis.between_std == pytest.approx(current.axes[name].between_std)
+        assert (axis.reference == current.axes[name].reference).all()
+    flight = read_log(realdata_path("propcut/25_mm_cut_hover_1.BIN"))
+    first, second = analyze_flight(flight, current), analyze_flight(flight, upgraded)
+    assert (first.verdict, first.reason) == (second.verdict, second.reason)
