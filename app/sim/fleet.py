@@ -61,7 +61,8 @@ def simulate_fleet(
                        "board_id": airframe.board_serial.replace(" ", ""),
                        "frame": f"{airframe.frame.label}/X", "scenario": role})
         rotor = int(rng.integers(1, airframe.frame.rotors + 1))
-        first_chip = float(rng.uniform(4.0, 8.0))
+        # a few-mm chip of a tip: 12-20 g*mm; smaller ones hide in how healthy flights differ (docs/method.md)
+        first_chip = float(rng.uniform(12.0, 20.0))
         day = float(rng.uniform(0, 2))
         hover_mode: HoverMode = "poshold" if rng.random() < 0.3 else "loiter"  # the pilot's habit
         for flight in range(flights):
