@@ -21,6 +21,7 @@ from app.db.engine import make_engine, session_factory
 from app.storage import ensure_dirs
 from app.web import api, errors, pages
 from app.web.deps import ViewerDep
+from app.web.gate import upload_gate
 from app.web.limits import BodyLimit
 from app.web.render import docs_headers
 
@@ -77,11 +78,13 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
     templates.env.globals["static_url"] = static_url
     app.state.templates = templates
+    # a body over its limit, or an upload from a caller who may not upload, is refused before routing
+    # or form parsing read it; the sessions around it read no body, and give the gate the session
+    app.add_middleware(BodyLimit, max_upload_bytes=settings.max_upload_bytes,
+                       upload_gate=upload_gate(app.state.session_factory))
     app.add_middleware(Sessions, secret_key=settings.signing_key, session_cookie=SESSION_COOKIE,
                        max_age=settings.session_max_age_s, same_site="lax",
                        https_only=settings.secure_cookies)
-    # outermost: a body over its limit is refused before sessions, routing or form parsing see it
-    app.add_middleware(BodyLimit, max_upload_bytes=settings.max_upload_bytes, session_cookie=SESSION_COOKIE)
     app.mount("/static", StaticFiles(directory=str(STATIC_DIR)), name="static")
     app.mount(DOCS_ASSETS, StaticFiles(directory=str(DOCS_ASSETS_DIR)), name="docs-assets")
     errors.install(app)

@@ -22,6 +22,7 @@ from app.services.users import Principal
 from app.web.schemas import MAX_ID
 
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+NO_CREDENTIALS = "log in, or send an API token as 'Authorization: Bearer <token>'"
 CSRF_FIELD = "csrf_token"
 CSRF_HEADER = "x-csrf-token"
 
@@ -72,19 +73,30 @@ async def _check_csrf(request: Request) -> None:
         raise ForbiddenError("the form has expired or did not come from this site; reload the page")
 
 
+def identify(session: Session, authorization: str, user_id: object) -> Principal:
+    """The caller of a request with this Authorization header and this session's ``user_id``, or
+    AuthError: a bearer token first, then the logged-in browser's session."""
+    if authorization.lower().startswith("bearer "):
+        return users.principal_for_token(session=session, token=authorization[7:].strip())
+    if not isinstance(user_id, int):
+        raise AuthError(NO_CREDENTIALS)
+    return users.principal_for_user(session=session, user_id=user_id)
+
+
+def role_refusal(principal: Principal, role: str) -> str | None:
+    """Why ``principal`` may not do what needs ``role``; None when it may."""
+    if principal.can(role):
+        return None
+    return f"this needs the {role} role; {principal.name} is a {principal.role}"
+
+
 async def current_principal(request: Request, session: SessionDep) -> Principal:
     """The caller, or AuthError (401). The database is asked from the thread pool: a query waiting for
     a lock (the token's UPDATE on a busy SQLite file) must not stall the event loop, and every request
     with it."""
-    header = request.headers.get("authorization", "")
-    if header.lower().startswith("bearer "):
-        return await run_in_threadpool(users.principal_for_token, session=session,
-                                      token=header[7:].strip())
-    user_id = request.session.get("user_id")
-    if not isinstance(user_id, int):
-        raise AuthError("log in, or send an API token as 'Authorization: Bearer <token>'")
-    principal = await run_in_threadpool(users.principal_for_user, session=session, user_id=user_id)
-    if request.method not in SAFE_METHODS:
+    principal = await run_in_threadpool(identify, session, request.headers.get("authorization", ""),
+                                        request.session.get("user_id"))
+    if request.method not in SAFE_METHODS and not principal.via_token:
         await _check_csrf(request)
     return principal
 
@@ -96,8 +108,9 @@ def require(role: str) -> Callable[[Principal], Principal]:
     """A dependency that lets through callers of ``role`` or above."""
 
     def check(principal: PrincipalDep) -> Principal:
-        if not principal.can(role):
-            raise ForbiddenError(f"this needs the {role} role; {principal.name} is a {principal.role}")
+        refusal = role_refusal(principal, role)
+        if refusal is not None:
+            raise ForbiddenError(refusal)
         return principal
 
     return check

@@ -68,7 +68,7 @@ def wants_html(request: Request) -> bool:
     return not request.url.path.startswith("/api/") and "text/html" in request.headers.get("accept", "")
 
 
-def _answer(request: Request, status: int, detail: str) -> Response:
+def answer(request: Request, status: int, detail: str) -> Response:
     if wants_html(request):
         if status == 401:
             target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
@@ -110,7 +110,7 @@ def missing_thing(err: RequestValidationError) -> str | None:
 def install(app: FastAPI) -> None:
     @app.exception_handler(PropwatchError)
     async def _propwatch_error(request: Request, err: PropwatchError) -> Response:
-        return _answer(request, status_of(err), str(err))
+        return answer(request, status_of(err), str(err))
 
     # unknown paths and wrong methods: a page for browsers, {"detail"} for scripts
     @app.exception_handler(StarletteHTTPException)
@@ -118,10 +118,10 @@ def install(app: FastAPI) -> None:
         detail = err.detail if isinstance(err.detail, str) else "the request cannot be served"
         if err.status_code == 404 and detail == "Not Found":
             detail = f"there is nothing at {request.url.path}"
-        answer = _answer(request, err.status_code, detail)
+        response = answer(request, err.status_code, detail)
         for name, value in (err.headers or {}).items():
-            answer.headers.setdefault(name, value)
-        return answer
+            response.headers.setdefault(name, value)
+        return response
 
     # the reason goes to the server's log only: the statement and its parameters are no one else's
     @app.exception_handler(OperationalError)
@@ -129,16 +129,16 @@ def install(app: FastAPI) -> None:
     async def _database_error(request: Request, err: Exception) -> Response:
         if disk_full(err):
             log.error("%s %s: the database's disk is full", request.method, request.url.path, exc_info=err)
-            return _answer(request, 507, DISK_FULL)
+            return answer(request, 507, DISK_FULL)
         log.error("%s %s: the database cannot be used", request.method, request.url.path, exc_info=err)
-        return _answer(request, 503, UNAVAILABLE)
+        return answer(request, 503, UNAVAILABLE)
 
     # the contract's errors are {"detail": str}; FastAPI's own would be a list of objects
     @app.exception_handler(RequestValidationError)
     async def _validation_error(request: Request, err: RequestValidationError) -> Response:
         missing = missing_thing(err)
         if missing is not None:
-            return _answer(request, 404, missing)
+            return answer(request, 404, missing)
         # text that holds control characters (app.web.schemas.Text) is bad input, as a bad name is
         bad_text = all(item.get("type") == "control_characters" for item in err.errors())
-        return _answer(request, 400 if bad_text else 422, validation_detail(err))
+        return answer(request, 400 if bad_text else 422, validation_detail(err))

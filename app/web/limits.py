@@ -3,7 +3,7 @@
 FastAPI parses a form (spooling files to disk) before a route's dependencies run, so the login check
 and the per-file limits come too late to stop a large body. This ASGI middleware answers 413 as soon
 as a body passes its route's limit, declared (Content-Length) or counted as it arrives (chunked), and
-401 to an upload that carries no credentials at all, before reading any of it.
+lets an upload's body be read only when its caller may upload (app.web.gate).
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
+
+from app.web.gate import Gate
 
 Scope = MutableMapping[str, Any]
 Message = MutableMapping[str, Any]
@@ -22,14 +24,13 @@ UPLOAD_PATHS = frozenset({"/api/v1/logs", "/upload"})
 FORM_SLACK_BYTES = 64 * 1024  # multipart framing and the form's other fields
 OTHER_BODY_BYTES = 1024 * 1024  # JSON and forms: a baseline's log ids, a note, a login
 MAX_FILES_PER_UPLOAD = 20  # the upload page takes several files in one request
-NO_CREDENTIALS = "log in, or send an API token as 'Authorization: Bearer <token>'"
 
 
 class BodyLimit:
-    def __init__(self, app: ASGIApp, *, max_upload_bytes: int, session_cookie: str) -> None:
+    def __init__(self, app: ASGIApp, *, max_upload_bytes: int, upload_gate: Gate) -> None:
         self.app = app
         self.max_upload_bytes = max_upload_bytes
-        self.session_cookie = session_cookie.encode()
+        self.upload_gate = upload_gate
 
     def limit(self, path: str) -> int:
         if path == "/upload":
@@ -43,25 +44,16 @@ class BodyLimit:
             return f"the upload is larger than the limit of {self.max_upload_bytes} bytes"
         return f"the request is larger than the limit of {self.limit(path)} bytes"
 
-    def _credentials(self, scope: Scope) -> bool:
-        for name, value in scope.get("headers", []):
-            if name == b"authorization" or (name == b"cookie" and self.session_cookie + b"=" in value):
-                return True
-        return False
-
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http" or scope["method"] in ("GET", "HEAD", "OPTIONS"):
             await self.app(scope, receive, send)
             return
         path, limit = scope["path"], self.limit(scope["path"])
-        if path in UPLOAD_PATHS and not self._credentials(scope):
-            if path == "/upload":  # the page's form: back to the login, as for any page
-                await send({"type": "http.response.start", "status": 303,
-                            "headers": [(b"location", b"/login?next=/upload"), (b"connection", b"close")]})
-                await send({"type": "http.response.body", "body": b""})
-            else:
-                await _refuse(scope, send, 401, NO_CREDENTIALS)
-            return
+        if path in UPLOAD_PATHS:
+            refusal = await self.upload_gate(scope)
+            if refusal is not None:
+                await refusal(scope, receive, send)
+                return
         declared = dict(scope.get("headers", [])).get(b"content-length", b"")
         if declared.isdigit() and int(declared) > limit:
             await _refuse(scope, send, 413, self.too_large(path))

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import select
 import socket
+import time
 from collections.abc import Iterator
+from pathlib import Path
 from urllib.parse import urlsplit
 
 from tests.web.api_support import nothing_stored, problem
@@ -82,3 +85,55 @@ def test_other_bodies_are_limited_to_a_mebibyte(server: Server) -> None:
         answer = client.post("/api/v1/airframes/1/baselines", content=big_json(),
                              headers={"content-type": "application/json"})
     assert "limit of 1048576 bytes" in problem(answer, 413)
+
+
+def _written_bytes() -> int:
+    """What this process (and so the in-process test server) has sent to storage so far."""
+    for line in Path("/proc/self/io").read_text().splitlines():
+        if line.startswith("write_bytes:"):
+            return int(line.split()[1])
+    raise AssertionError("no write_bytes in /proc/self/io")
+
+
+def _stream_until_answered(server: Server, path: str, headers: str,
+                           seconds: float = 5.0) -> tuple[str, float]:
+    """POST a 1 GB multipart body as fast as the server takes it; the status line and how long the
+    answer took. A server that read the body first would answer after it all, seconds later."""
+    address = urlsplit(server.url)
+    chunk = b"\0" * 65536
+    with socket.create_connection((address.hostname, address.port), timeout=5) as sock:
+        started = time.monotonic()
+        sock.sendall(f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Length: 1000000000\r\n"
+                     f"Content-Type: multipart/form-data; boundary=b0undary\r\n{headers}\r\n".encode() + HEAD)
+        sock.setblocking(False)
+        while time.monotonic() - started < seconds:
+            readable, writable, _ = select.select([sock], [sock], [], 0.5)
+            if readable:
+                sock.setblocking(True)
+                return sock.recv(4096).decode().split("\r\n", 1)[0], time.monotonic() - started
+            if writable:
+                try:
+                    sock.send(chunk)
+                except (BlockingIOError, ConnectionError):
+                    pass
+    return "no answer", seconds
+
+
+def test_a_made_up_credential_is_refused_before_its_body_is_read(server: Server) -> None:
+    viewer = server.token("viewer")
+    callers = {
+        "Authorization: Bearer x\r\n": "401",
+        "Cookie: propwatch_session=x\r\n": "401",
+        "Cookie: propwatch_session=eyJ1c2VyX2lkIjogMX0=.aaaa.bbbb\r\n": "401",  # a session never signed
+        f"Authorization: Bearer {viewer}\r\n": "403",  # a real caller who may not upload
+    }
+    for path in ("/api/v1/logs", "/upload"):
+        for headers, status in callers.items():
+            before = _written_bytes()
+            line, took = _stream_until_answered(server, path, headers)
+            written = _written_bytes() - before
+            expected = "303" if path == "/upload" and status == "401" else status  # the page: to the login
+            assert line.startswith(f"HTTP/1.1 {expected}"), (path, headers, line)
+            assert took < 1.0, (path, headers, took)
+            assert written < 1 << 20, (path, headers, written)
+    nothing_stored(server)
