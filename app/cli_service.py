@@ -14,6 +14,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -256,6 +257,9 @@ def _serve(args: argparse.Namespace) -> int:
     if swept := sweep_tmp(settings):
         logging.getLogger("app.serve").info("removed %d unfinished upload(s) from %s", swept,
                                             settings.tmp_dir)
+    # Form parsing spools a file part past 1 MB to the temp dir: keep it on the data dir's disk, which
+    # the upload limits are sized for, and never on a system temp dir (often a small tmpfs).
+    tempfile.tempdir = str(settings.tmp_dir)
     if settings.demo:
         login = seed_demo(settings=settings, factory=session_factory(engine))
         if login is not None and login.password is not None:

@@ -295,3 +295,49 @@ def test_a_worker_stops_when_the_process_it_was_started_by_is_not_its_parent(mig
             worker.communicate()
     assert worker.returncode == 0, err
     assert f"the serve process {gone.pid} is gone: stopping" in err
+
+
+def _spooled_under(pid: int) -> list[str]:
+    """The files ``pid`` holds open, by path (an unlinked spool file reads '<dir>/#<n> (deleted)')."""
+    links = []
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            links.append(os.readlink(fd))
+        except OSError:
+            continue  # closed meanwhile
+    return links
+
+
+def test_serve_spools_an_upload_under_the_data_dir(data_dir: Path, migrated: None,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["token", "create", "uploader", "--role", "maintainer"]) == 0
+    token = capsys.readouterr().out.strip()
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
+    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40}
+    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "0"]
+    serve = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    spool_dir = str(data_dir / "tmp")
+    seen: list[str] = []
+
+    def body() -> Iterator[bytes]:
+        yield (b'--b0undary\r\nContent-Disposition: form-data; name="file"; filename="big.bin"\r\n'
+               b"Content-Type: application/octet-stream\r\n\r\n")
+        for _ in range(48):  # 3 MB: past the parser's 1 MB in memory
+            yield b"\0" * 65536
+        # the server holds the part in a file now; look where, while the request is still open
+        wait_for(lambda: any(link.startswith(spool_dir) for link in _spooled_under(serve.pid)), timeout_s=10)
+        seen.extend(_spooled_under(serve.pid))
+        yield b"\r\n--b0undary--\r\n"
+
+    try:
+        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz"), timeout_s=60)
+        answer = httpx.post(f"http://127.0.0.1:{port}/api/v1/logs", content=body(), timeout=30,
+                            headers={"Authorization": f"Bearer {token}",
+                                     "Content-Type": "multipart/form-data; boundary=b0undary"})
+    finally:
+        serve.send_signal(signal.SIGTERM)
+        serve.communicate(timeout=60)
+    assert answer.status_code == 400  # three megabytes of zeros are no flight log
+    spooled = [link for link in seen if link.endswith("(deleted)")]
+    assert spooled and all(link.startswith(spool_dir) for link in spooled), seen
