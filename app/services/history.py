@@ -148,6 +148,14 @@ def all_users(*, session: Session) -> list[User]:
     return list(session.scalars(select(User).order_by(User.name)))
 
 
+def user(*, session: Session, user_id: int) -> User:
+    """One user; NotFoundError when there is none."""
+    row = session.get(User, user_id)
+    if row is None:
+        raise NotFoundError(f"no user {user_id}")
+    return row
+
+
 def all_tokens(*, session: Session) -> list[ApiToken]:
     """Every API token, revoked ones too, newest first (only their prefix is known)."""
     return list(session.scalars(select(ApiToken).order_by(ApiToken.id.desc())))

@@ -39,7 +39,7 @@ class Principal:
         return RANK[self.role] >= RANK[role]
 
 
-def _role(role: str) -> str:
+def role_name(role: str) -> str:
     if role not in RANK:
         raise InputError(f"the role must be one of {', '.join(ROLES)}")
     return role
@@ -51,16 +51,37 @@ def _name(name: str) -> str:
     return name
 
 
+def check_password(password: str) -> str:
+    if len(password) < MIN_PASSWORD_CHARS:
+        raise InputError(f"the password needs at least {MIN_PASSWORD_CHARS} characters")
+    return password
+
+
+def hash_password(password: str) -> str:
+    return _hasher.hash(password)
+
+
+def verify_password(user: User, password: str) -> bool:
+    """Whether ``password`` is the user's; a user without one (API tokens only) has none to match."""
+    if not user.password_hash:
+        _hasher.hash(password)  # the same work either way: the reply time does not tell the cases apart
+        return False
+    try:
+        return bool(_hasher.verify(user.password_hash, password))
+    except (VerificationError, InvalidHashError):
+        return False
+
+
 def create_user(*, session: Session, name: str, role: str, password: str | None,
                 actor: str | None) -> User:
     """A new user; a password of at least MIN_PASSWORD_CHARS, or none (API tokens only)."""
     _name(name)
-    _role(role)
-    if password is not None and len(password) < MIN_PASSWORD_CHARS:
-        raise InputError(f"the password needs at least {MIN_PASSWORD_CHARS} characters")
+    role_name(role)
+    if password is not None:
+        check_password(password)
     if session.scalar(select(User.id).where(User.name == name)) is not None:
         raise ConflictError(f"there is already a user {name!r}")
-    user = User(name=name, role=role, password_hash=_hasher.hash(password) if password else None)
+    user = User(name=name, role=role, password_hash=hash_password(password) if password else None)
     session.add(user)
     session.flush()
     audit.record(session=session, actor=actor, action="create_user", target=f"user {name}",
@@ -71,23 +92,13 @@ def create_user(*, session: Session, name: str, role: str, password: str | None,
 def authenticate(*, session: Session, name: str, password: str) -> Principal:
     """The user with this name and password; AuthError otherwise (the same one whatever was wrong)."""
     user = session.scalar(select(User).where(User.name == name))
-    wrong = AuthError("wrong name or password")
-    if user is None or user.disabled or not user.password_hash:
+    if user is None or user.disabled:
         _hasher.hash(password)  # the same work either way: the reply time does not tell names apart
-        raise wrong
-    try:
-        _hasher.verify(user.password_hash, password)
-    except (VerificationError, InvalidHashError):
-        raise wrong from None
+        raise AuthError("wrong name or password")
+    if not verify_password(user, password) or user.password_hash is None:
+        raise AuthError("wrong name or password")
     if _hasher.check_needs_rehash(user.password_hash):
         user.password_hash = _hasher.hash(password)
-    return Principal(user.name, user.role, user.id, via_token=False)
-
-
-def principal_for_user(*, session: Session, user_id: int) -> Principal:
-    user = session.get(User, user_id)
-    if user is None or user.disabled:
-        raise AuthError("the session has ended; log in again")
     return Principal(user.name, user.role, user.id, via_token=False)
 
 
@@ -99,7 +110,7 @@ def create_token(*, session: Session, name: str, role: str, created_by: int | No
                  actor: str | None) -> tuple[ApiToken, str]:
     """A new API token; the plain token is returned this once and never stored."""
     _name(name)
-    _role(role)
+    role_name(role)
     plain = TOKEN_PREFIX + secrets.token_urlsafe(32)
     token = ApiToken(name=name, token_hash=_digest(plain), prefix=plain[:10], role=role,
                      created_by_id=created_by)

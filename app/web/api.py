@@ -17,10 +17,10 @@ from fastapi.responses import FileResponse
 from app.db.engine import begin_write
 from app.db.models import Baseline
 from app.errors import NotFoundError
-from app.services import airframes, baselines, history, ingest, removal, reports, users
+from app.services import airframes, baselines, history, ingest, removal, reports
 from app.services.history import AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES, blob_path
-from app.web.deps import AdminDep, Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep, one_file
+from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep, one_file
 from app.web.schemas import (
     AirframeHistoryOut,
     AirframeOut,
@@ -34,24 +34,14 @@ from app.web.schemas import (
     LogDetail,
     LogRef,
     MergeIn,
-    Problem,
     RenameIn,
-    TokenCreated,
-    TokenIn,
-    TokenOut,
-    UserIn,
-    UserOut,
+    problem,
 )
 
-
-def _problem(description: str) -> dict[str, Any]:
-    return {"model": Problem, "description": description}
-
-
 router = APIRouter(prefix="/api/v1", tags=["api"], responses={
-    401: _problem("no valid credentials"), 403: _problem("the caller's role may not do this"),
-    422: _problem("a field is missing or has the wrong type")})
-NOT_FOUND: dict[int | str, dict[str, Any]] = {404: _problem("no such log or airframe")}
+    401: problem("no valid credentials"), 403: problem("the caller's role may not do this"),
+    422: problem("a field is missing or has the wrong type")})
+NOT_FOUND: dict[int | str, dict[str, Any]] = {404: problem("no such log or airframe")}
 
 
 # -- shaping -------------------------------------------------------------------------------------------
@@ -114,9 +104,9 @@ router.add_api_route(
     "/logs", upload_log, methods=["POST"], status_code=202, dependencies=[Depends(one_file)],
     summary="Upload a flight log",
     responses={200: {"model": LogRef, "description": "the same bytes were uploaded before"},
-               400: _problem("not a flight log, empty, a bad airframe name, or more than one file; "
+               400: problem("not a flight log, empty, a bad airframe name, or more than one file; "
                              "nothing is stored"),
-               413: _problem("larger than the upload limit")})
+               413: problem("larger than the upload limit")})
 
 
 @router.get("/logs/{log_id}", responses=NOT_FOUND)
@@ -130,7 +120,7 @@ def get_log(log_id: Id, request: Request, session: SessionDep, _: ViewerDep) -> 
 
 
 @router.delete("/logs/{log_id}", status_code=204, responses={
-    **NOT_FOUND, 409: _problem("a baseline was made from this log")})
+    **NOT_FOUND, 409: problem("a baseline was made from this log")})
 def delete_log(log_id: Id, session: SessionDep, settings: SettingsDep, principal: MaintainerDep) -> None:
     """Delete a log with its analyses and pictures; a log a baseline was made from is refused (409)."""
     begin_write(session)
@@ -179,8 +169,8 @@ def get_history(airframe_id: Id, session: SessionDep, _: ViewerDep) -> AirframeH
 
 
 @router.post("/airframes/{airframe_id}/baselines", status_code=201, responses={
-    **NOT_FOUND, 400: _problem("a flight of another airframe, an unreadable log, or a bad note"),
-    422: _problem("the flights hold too little hover for a baseline")})
+    **NOT_FOUND, 400: problem("a flight of another airframe, an unreadable log, or a bad note"),
+    422: problem("the flights hold too little hover for a baseline")})
 def set_baseline(airframe_id: Id, body: BaselineIn, session: SessionDep, settings: SettingsDep,
                  principal: MaintainerDep) -> BaselineOut:
     """Make healthy flights the airframe's active baseline; every flight of it is scored again."""
@@ -192,7 +182,7 @@ def set_baseline(airframe_id: Id, body: BaselineIn, session: SessionDep, setting
 
 
 @router.patch("/airframes/{airframe_id}", responses={
-    **NOT_FOUND, 400: _problem("not a valid name"), 409: _problem("the name is taken")})
+    **NOT_FOUND, 400: problem("not a valid name"), 409: problem("the name is taken")})
 def rename_airframe(airframe_id: Id, body: RenameIn, session: SessionDep,
                     principal: MaintainerDep) -> AirframeOut:
     begin_write(session)
@@ -202,7 +192,7 @@ def rename_airframe(airframe_id: Id, body: RenameIn, session: SessionDep,
 
 
 @router.post("/airframes/{airframe_id}/merge", responses={
-    **NOT_FOUND, 400: _problem("merged into itself"), 409: _problem("different flight controller boards")})
+    **NOT_FOUND, 400: problem("merged into itself"), 409: problem("different flight controller boards")})
 def merge_airframe(airframe_id: Id, body: MergeIn, session: SessionDep, settings: SettingsDep,
                    principal: MaintainerDep) -> AirframeOut:
     """``from_id`` is the same drone: its flights and baselines move here and it is deleted."""
@@ -211,44 +201,3 @@ def merge_airframe(airframe_id: Id, body: MergeIn, session: SessionDep, settings
                     max_attempts=settings.job_max_attempts)
     session.commit()
     return _airframe(history.summary(session=session, airframe_id=airframe_id))
-
-
-# -- users and tokens (admin) --------------------------------------------------------------------------
-
-@router.get("/tokens", tags=["admin"])
-def list_tokens(session: SessionDep, _: AdminDep) -> list[TokenOut]:
-    return [TokenOut.model_validate(t) for t in history.all_tokens(session=session)]
-
-
-@router.post("/tokens", status_code=201, tags=["admin"], responses={400: _problem("not a valid name")})
-def create_token(body: TokenIn, session: SessionDep, principal: AdminDep) -> TokenCreated:
-    """A new API token; the plain token is in this answer only."""
-    begin_write(session)
-    row, plain = users.create_token(session=session, name=body.name, role=body.role,
-                                    created_by=principal.user_id, actor=principal.name)
-    session.commit()
-    return TokenCreated(**TokenOut.model_validate(row).model_dump(), token=plain)
-
-
-@router.delete("/tokens/{token_id}", status_code=204, tags=["admin"],
-               responses={404: _problem("no such token")})
-def revoke_token(token_id: Id, session: SessionDep, principal: AdminDep) -> Response:
-    begin_write(session)
-    users.revoke_token(session=session, token_id=token_id, actor=principal.name)
-    session.commit()
-    return Response(status_code=204)
-
-
-@router.get("/users", tags=["admin"])
-def list_users(session: SessionDep, _: AdminDep) -> list[UserOut]:
-    return [UserOut.model_validate(u) for u in history.all_users(session=session)]
-
-
-@router.post("/users", status_code=201, tags=["admin"], responses={
-    400: _problem("not a valid name or password"), 409: _problem("the name is taken")})
-def create_user(body: UserIn, session: SessionDep, principal: AdminDep) -> UserOut:
-    begin_write(session)
-    user = users.create_user(session=session, name=body.name, role=body.role, password=body.password,
-                             actor=principal.name)
-    session.commit()
-    return UserOut.model_validate(user)

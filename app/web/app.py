@@ -19,7 +19,7 @@ from starlette.types import Message, Receive, Scope, Send
 from app.config import Settings
 from app.db.engine import make_engine, session_factory
 from app.storage import ensure_dirs
-from app.web import api, errors, pages
+from app.web import api, api_admin, errors, pages
 from app.web.deps import ViewerDep
 from app.web.gate import upload_gate
 from app.web.limits import BodyLimit
@@ -81,7 +81,7 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     # a body over its limit, or an upload from a caller who may not upload, is refused before routing
     # or form parsing read it; the sessions around it read no body, and give the gate the session
     app.add_middleware(BodyLimit, max_upload_bytes=settings.max_upload_bytes,
-                       upload_gate=upload_gate(app.state.session_factory))
+                       upload_gate=upload_gate(app.state.session_factory, settings.session_max_age_s))
     app.add_middleware(Sessions, secret_key=settings.signing_key, session_cookie=SESSION_COOKIE,
                        max_age=settings.session_max_age_s, same_site="lax",
                        https_only=settings.secure_cookies)
@@ -89,6 +89,7 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     app.mount(DOCS_ASSETS, StaticFiles(directory=str(DOCS_ASSETS_DIR)), name="docs-assets")
     errors.install(app)
     app.include_router(api.router)
+    app.include_router(api_admin.router)
     app.include_router(pages.router)
 
     @app.get("/openapi.json", include_in_schema=False)

@@ -17,12 +17,13 @@ from starlette.concurrency import run_in_threadpool
 
 from app.config import Settings
 from app.errors import AuthError, ForbiddenError, InputError
-from app.services import users
+from app.services import logins, users
 from app.services.users import Principal
 from app.web.schemas import MAX_ID
 
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 NO_CREDENTIALS = "log in, or send an API token as 'Authorization: Bearer <token>'"
+LOGIN_KEY = "login"  # the session cookie's entry naming the browser's login (app.services.logins)
 CSRF_FIELD = "csrf_token"
 CSRF_HEADER = "x-csrf-token"
 
@@ -73,14 +74,14 @@ async def _check_csrf(request: Request) -> None:
         raise ForbiddenError("the form has expired or did not come from this site; reload the page")
 
 
-def identify(session: Session, authorization: str, user_id: object) -> Principal:
-    """The caller of a request with this Authorization header and this session's ``user_id``, or
-    AuthError: a bearer token first, then the logged-in browser's session."""
+def identify(session: Session, authorization: str, login_key: object, max_age_s: float) -> Principal:
+    """The caller of a request with this Authorization header and this session's LOGIN_KEY, or
+    AuthError: a bearer token first, then the logged-in browser's login."""
     if authorization.lower().startswith("bearer "):
         return users.principal_for_token(session=session, token=authorization[7:].strip())
-    if not isinstance(user_id, int):
+    if not isinstance(login_key, str):
         raise AuthError(NO_CREDENTIALS)
-    return users.principal_for_user(session=session, user_id=user_id)
+    return logins.principal_for(session=session, key=login_key, max_age_s=max_age_s)
 
 
 def role_refusal(principal: Principal, role: str) -> str | None:
@@ -95,7 +96,8 @@ async def current_principal(request: Request, session: SessionDep) -> Principal:
     a lock (the token's UPDATE on a busy SQLite file) must not stall the event loop, and every request
     with it."""
     principal = await run_in_threadpool(identify, session, request.headers.get("authorization", ""),
-                                        request.session.get("user_id"))
+                                        request.session.get(LOGIN_KEY),
+                                        get_settings(request).session_max_age_s)
     if request.method not in SAFE_METHODS and not principal.via_token:
         await _check_csrf(request)
     return principal

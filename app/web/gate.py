@@ -19,7 +19,7 @@ from starlette.concurrency import run_in_threadpool
 from starlette.types import Scope
 
 from app.errors import AuthError
-from app.web.deps import identify, role_refusal
+from app.web.deps import LOGIN_KEY, identify, role_refusal
 from app.web.errors import DISK_FULL, UNAVAILABLE, answer, disk_full
 
 log = logging.getLogger(__name__)
@@ -27,13 +27,13 @@ UPLOAD_ROLE = "maintainer"
 Gate = Callable[[Scope], Awaitable[Response | None]]
 
 
-def upload_gate(factory: sessionmaker[Session]) -> Gate:
+def upload_gate(factory: sessionmaker[Session], max_age_s: float) -> Gate:
     """The refusal for an upload's caller (401, 403, or 503/507 when the database cannot say), or None."""
 
-    def refusal(authorization: str, user_id: object) -> tuple[int, str] | None:
+    def refusal(authorization: str, login_key: object) -> tuple[int, str] | None:
         try:
             with factory() as session:
-                principal = identify(session, authorization, user_id)
+                principal = identify(session, authorization, login_key, max_age_s)
         except AuthError as err:
             return 401, str(err)
         except (OperationalError, PoolTimeoutError) as err:
@@ -46,7 +46,7 @@ def upload_gate(factory: sessionmaker[Session]) -> Gate:
         request = Request(scope)
         session = scope.get("session") or {}
         found = await run_in_threadpool(refusal, request.headers.get("authorization", ""),
-                                        session.get("user_id"))
+                                        session.get(LOGIN_KEY))
         if found is None:
             return None
         status, detail = found

@@ -13,12 +13,13 @@ from fastapi.responses import Response
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.render import HEIGHT_PX, WIDTH_PX
-from app.errors import AuthError
-from app.services import history, users
+from app.db.engine import begin_write
+from app.errors import AuthError, ForbiddenError
+from app.services import accounts, history, logins, users
 from app.web import pages_admin, pages_maintain
 from app.web.chart import similarity_chart
-from app.web.deps import CSRF_FIELD, Id, PrincipalDep, SessionDep, ViewerDep, csrf_token
-from app.web.render import ACTIVE, REFRESH_S, check_form_csrf, flash, local_path, page, see_other
+from app.web.deps import CSRF_FIELD, LOGIN_KEY, Id, PrincipalDep, SessionDep, ViewerDep, csrf_token
+from app.web.render import ACTIVE, REFRESH_S, attempt, check_form_csrf, flash, local_path, page, see_other
 from app.web.schemas import Text
 
 router = APIRouter(include_in_schema=False)
@@ -40,18 +41,45 @@ def login(request: Request, session: SessionDep, name: Annotated[Text, Form()],
     except AuthError as err:
         session.rollback()
         return page(request, "login.html", None, status_code=401, next=target, name=name, error=str(err))
-    session.commit()  # a password hash upgraded on the way
+    key = logins.start(session=session, principal=principal)
+    session.commit()  # the login, and a password hash upgraded on the way
     request.session.clear()  # a new session on login: nothing set before it carries over
-    request.session["user_id"] = principal.user_id
+    request.session[LOGIN_KEY] = key
     csrf_token(request)
     return see_other(target)
 
 
 @router.post("/logout")
-def logout(request: Request, principal: PrincipalDep) -> Response:
+def logout(request: Request, session: SessionDep, principal: PrincipalDep) -> Response:
+    key = request.session.get(LOGIN_KEY)
+    if isinstance(key, str):
+        begin_write(session)
+        logins.end(session=session, key=key)
+        session.commit()
     request.session.clear()
     flash(request, f"{principal.name} logged out")
     return see_other("/login")
+
+
+@router.get("/account")
+def account(request: Request, principal: PrincipalDep) -> Response:
+    return page(request, "account.html", principal)
+
+
+@router.post("/account/password")
+def change_password(request: Request, session: SessionDep, principal: PrincipalDep,
+                    current: Annotated[str, Form()], new: Annotated[str, Form()]) -> Response:
+    key = request.session.get(LOGIN_KEY)
+    if principal.user_id is None or not isinstance(key, str):
+        raise ForbiddenError("an API token has no password; an admin makes and revokes tokens")
+    user_id = principal.user_id
+
+    def action() -> str:
+        accounts.change_password(session=session, user_id=user_id, current=current, new=new, keep_key=key)
+        return "password changed: your other logins ended"
+
+    begin_write(session)
+    return attempt(request, session, "/account", action)
 
 
 @router.get("/")

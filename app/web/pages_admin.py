@@ -1,5 +1,6 @@
-"""Admins' pages: users with their roles, and API tokens (a new token is shown once, then only its
-prefix). Each form's request read who is logged in: its writes start with ``begin_write``."""
+"""Admins' pages: users (their role, disabled, a new password, their logins ended) and API tokens (a
+new token is shown once, then only its prefix). Each form's request read who is logged in: its writes
+start with ``begin_write``."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ from fastapi.responses import Response
 
 from app.db.engine import begin_write
 from app.db.models import ROLES
-from app.services import history, users
-from app.web.deps import AdminDep, Id, SessionDep
+from app.services import accounts, history, logins, users
+from app.web.deps import AdminDep, Id, SessionDep, SettingsDep
 from app.web.render import FORM_ERRORS, attempt, flash, page, see_other
 from app.web.schemas import Text
 
@@ -19,8 +20,9 @@ router = APIRouter(prefix="/admin")
 
 
 @router.get("/users")
-def users_page(request: Request, session: SessionDep, principal: AdminDep) -> Response:
-    return page(request, "admin_users.html", principal, users=history.all_users(session=session), roles=ROLES)
+def users_page(request: Request, session: SessionDep, settings: SettingsDep, principal: AdminDep) -> Response:
+    return page(request, "admin_users.html", principal, users=history.all_users(session=session), roles=ROLES,
+                open_logins=logins.open_counts(session=session, max_age_s=settings.session_max_age_s))
 
 
 @router.post("/users")
@@ -30,6 +32,52 @@ def create_user(request: Request, session: SessionDep, principal: AdminDep, name
         user = users.create_user(session=session, name=name, role=role, password=password,
                                  actor=principal.name)
         return f"user {user.name} created as {user.role}"
+
+    begin_write(session)
+    return attempt(request, session, "/admin/users", action)
+
+
+@router.post("/users/{user_id}/role")
+def set_role(request: Request, session: SessionDep, principal: AdminDep, user_id: Id,
+             role: Annotated[str, Form()]) -> Response:
+    def action() -> str:
+        user = accounts.set_role(session=session, user_id=user_id, role=role, actor=principal.name)
+        return f"{user.name} is now a {user.role}"
+
+    begin_write(session)
+    return attempt(request, session, "/admin/users", action)
+
+
+@router.post("/users/{user_id}/disabled")
+def set_disabled(request: Request, session: SessionDep, principal: AdminDep, user_id: Id,
+                 disabled: Annotated[bool, Form()]) -> Response:
+    def action() -> str:
+        user = accounts.set_disabled(session=session, user_id=user_id, disabled=disabled,
+                                     actor=principal.name)
+        return f"{user.name} disabled: their logins ended" if user.disabled else f"{user.name} enabled"
+
+    begin_write(session)
+    return attempt(request, session, "/admin/users", action)
+
+
+@router.post("/users/{user_id}/password")
+def reset_password(request: Request, session: SessionDep, principal: AdminDep, user_id: Id,
+                   password: Annotated[str, Form()]) -> Response:
+    def action() -> str:
+        user = accounts.reset_password(session=session, user_id=user_id, password=password,
+                                       actor=principal.name)
+        return f"{user.name} has a new password: their logins ended"
+
+    begin_write(session)
+    return attempt(request, session, "/admin/users", action)
+
+
+@router.post("/users/{user_id}/sessions/end")
+def end_sessions(request: Request, session: SessionDep, principal: AdminDep, user_id: Id) -> Response:
+    def action() -> str:
+        user = history.user(session=session, user_id=user_id)
+        ended = logins.end_all(session=session, user=user, actor=principal.name)
+        return f"{ended} login{'' if ended == 1 else 's'} of {user.name} ended"
 
     begin_write(session)
     return attempt(request, session, "/admin/users", action)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import unicodedata
 from datetime import datetime
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 from pydantic_core import PydanticCustomError
@@ -35,6 +35,11 @@ class Problem(BaseModel):
     """Every error: one human-readable line."""
 
     detail: str
+
+
+def problem(description: str) -> dict[str, Any]:
+    """An error answer's entry in a route's ``responses``."""
+    return {"model": Problem, "description": description}
 
 
 class _In(BaseModel):
@@ -243,6 +248,19 @@ class UserIn(_In):
     name: Text
     role: RoleName
     password: str | None = Field(default=None, description="none: the user works with API tokens only")
+
+
+class UserChange(_In):
+    """What an admin changes of a user; the fields left out stay as they are."""
+
+    role: RoleName | None = Field(default=None, description="applies to the user's next request")
+    disabled: bool | None = Field(default=None, description="true ends every login of the user")
+    password: str | None = Field(default=None, description="a new password (10 characters or more); "
+                                                          "every login of the user ends")
+
+
+class SessionsEnded(BaseModel):
+    ended: int = Field(description="how many of the user's logins were open and are now ended")
 
 
 class TokenOut(BaseModel):

@@ -75,6 +75,17 @@ def test_the_details_columns_give_rows_stored_before_them_an_empty_dict(empty_en
     config = alembic_config(empty_engine.url.render_as_string(hide_password=False))
     with empty_engine.begin() as conn:
         config.attributes["connection"] = conn
-        command.downgrade(config, "-1")
+        command.downgrade(config, before)
     assert "details" not in _columns(empty_engine, "analyses") | _columns(empty_engine, "baselines")
     assert "reason" in _columns(empty_engine, "analyses")
+
+
+def test_the_user_sessions_table_comes_and_goes_with_its_revision(empty_engine: Engine) -> None:
+    upgrade(empty_engine)
+    assert {"key_hash", "user_id", "created_at", "ended_at"} <= _columns(empty_engine, "user_sessions")
+    config = alembic_config(empty_engine.url.render_as_string(hide_password=False))
+    with empty_engine.begin() as conn:
+        config.attributes["connection"] = conn
+        command.downgrade(config, DETAILS)
+    assert "user_sessions" not in inspect(empty_engine).get_table_names()
+    assert "details" in _columns(empty_engine, "analyses")
