@@ -29,6 +29,10 @@ class Settings(BaseSettings):
     job_retry_base_s: float = Field(default=5.0, ge=0)
     worker_poll_s: float = Field(default=1.0, gt=0)
     session_max_age_s: int = Field(default=14 * 24 * 3600, gt=0)
+    # failed logins allowed per account and per client address within the window (app.web.login_limits)
+    login_failures_per_account: int = Field(default=5, ge=1)
+    login_failures_per_address: int = Field(default=20, ge=1)
+    login_window_s: float = Field(default=300.0, gt=0)
     secure_cookies: bool = False  # session cookies always Secure; else only on requests that came by HTTPS
     forwarded_allow_ips: str = "127.0.0.1"  # proxies whose X-Forwarded-Proto/-For uvicorn trusts ("*": any)
 

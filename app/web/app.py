@@ -23,6 +23,7 @@ from app.web import api, api_admin, errors, pages
 from app.web.deps import ViewerDep
 from app.web.gate import upload_gate
 from app.web.limits import BodyLimit
+from app.web.login_limits import LoginLimits
 from app.web.render import docs_headers
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -78,6 +79,9 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
     templates.env.globals["static_url"] = static_url
     app.state.templates = templates
+    app.state.login_limits = LoginLimits(per_account=settings.login_failures_per_account,
+                                         per_address=settings.login_failures_per_address,
+                                         window_s=settings.login_window_s)
     # a body over its limit, or an upload from a caller who may not upload, is refused before routing
     # or form parsing read it; the sessions around it read no body, and give the gate the session
     app.add_middleware(BodyLimit, max_upload_bytes=settings.max_upload_bytes,

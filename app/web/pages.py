@@ -10,6 +10,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Form, Query, Request
 from fastapi.responses import Response
+from starlette.concurrency import run_in_threadpool
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.render import HEIGHT_PX, WIDTH_PX
@@ -19,6 +20,7 @@ from app.services import accounts, history, logins, users
 from app.web import pages_admin, pages_maintain
 from app.web.chart import similarity_chart
 from app.web.deps import CSRF_FIELD, LOGIN_KEY, Id, PrincipalDep, SessionDep, ViewerDep, csrf_token
+from app.web.login_limits import LoginLimits, TooManyLogins
 from app.web.render import ACTIVE, REFRESH_S, attempt, check_form_csrf, flash, local_path, page, see_other
 from app.web.schemas import Text
 
@@ -31,18 +33,33 @@ def login_form(request: Request, next_: Annotated[str, Query(alias="next")] = "/
 
 
 @router.post("/login")
-def login(request: Request, session: SessionDep, name: Annotated[Text, Form()],
-          password: Annotated[str, Form()], sent: Annotated[str, Form(alias=CSRF_FIELD)] = "",
-          next_: Annotated[str, Form(alias="next")] = "/") -> Response:
+async def login(request: Request, session: SessionDep, name: Annotated[Text, Form()],
+                password: Annotated[str, Form()], sent: Annotated[str, Form(alias=CSRF_FIELD)] = "",
+                next_: Annotated[str, Form(alias="next")] = "/") -> Response:
+    """Async, so that logins waiting for a password-check slot hold no thread (app.web.login_limits);
+    the database and the hashing run in worker threads."""
     check_form_csrf(request, sent)
     target = local_path(next_)
-    try:
+    limits: LoginLimits = request.app.state.login_limits
+    address = request.client.host if request.client else "unknown"
+
+    def start() -> str:
         principal = users.authenticate(session=session, name=name, password=password)
+        key = logins.start(session=session, principal=principal)
+        session.commit()  # the login, and a password hash upgraded on the way
+        return key
+
+    try:
+        limits.check(name, address)
+        key = await limits.password_check(start)
+    except TooManyLogins as err:
+        return page(request, "login.html", None, status_code=429, next=target, name=name, error=str(err),
+                    headers={"Retry-After": str(err.retry_after_s)})
     except AuthError as err:
-        session.rollback()
+        await run_in_threadpool(session.rollback)
+        limits.failed(name, address)
         return page(request, "login.html", None, status_code=401, next=target, name=name, error=str(err))
-    key = logins.start(session=session, principal=principal)
-    session.commit()  # the login, and a password hash upgraded on the way
+    limits.succeeded(name)
     request.session.clear()  # a new session on login: nothing set before it carries over
     request.session[LOGIN_KEY] = key
     csrf_token(request)
