@@ -245,6 +245,7 @@ def _serve(args: argparse.Namespace) -> int:
     from app.services.demo import seed_demo
     from app.storage import sweep_tmp
     from app.web.app import create_app
+    from app.web.protocol import bounded_headers
 
     settings = _settings(**({"demo": True} if args.demo else {}))
     try:
@@ -272,7 +273,9 @@ def _serve(args: argparse.Namespace) -> int:
     stop = threading.Event()
     threading.Thread(target=_supervise, args=(workers, settings, stop), daemon=True).start()
     config = uvicorn.Config(create_app(settings, engine), host=args.host, port=args.port, log_level="info",
-                            proxy_headers=True, forwarded_allow_ips=settings.forwarded_allow_ips)
+                            proxy_headers=True, forwarded_allow_ips=settings.forwarded_allow_ips,
+                            http=bounded_headers(settings.header_timeout_s),
+                            limit_concurrency=settings.max_connections)
     # uvicorn shuts down on SIGTERM, then raises it again: this makes that an exit that stops the workers
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:

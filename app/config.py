@@ -33,6 +33,11 @@ class Settings(BaseSettings):
     login_failures_per_account: int = Field(default=5, ge=1)
     login_failures_per_address: int = Field(default=20, ge=1)
     login_window_s: float = Field(default=300.0, gt=0)
+    # slow clients (app.web.protocol, app.web.limits): a request's headers must arrive within this, its
+    # body must not pause longer than this, and serve takes at most this many connections at once
+    header_timeout_s: float = Field(default=10.0, gt=0)
+    body_idle_timeout_s: float = Field(default=30.0, gt=0)
+    max_connections: int = Field(default=500, ge=1)
     secure_cookies: bool = False  # session cookies always Secure; else only on requests that came by HTTPS
     forwarded_allow_ips: str = "127.0.0.1"  # proxies whose X-Forwarded-Proto/-For uvicorn trusts ("*": any)
 

@@ -85,7 +85,8 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     # a body over its limit, or an upload from a caller who may not upload, is refused before routing
     # or form parsing read it; the sessions around it read no body, and give the gate the session
     app.add_middleware(BodyLimit, max_upload_bytes=settings.max_upload_bytes,
-                       upload_gate=upload_gate(app.state.session_factory, settings.session_max_age_s))
+                       upload_gate=upload_gate(app.state.session_factory, settings.session_max_age_s),
+                       body_idle_s=settings.body_idle_timeout_s)
     app.add_middleware(Sessions, secret_key=settings.signing_key, session_cookie=SESSION_COOKIE,
                        max_age=settings.session_max_age_s, same_site="lax",
                        https_only=settings.secure_cookies)
