@@ -3,6 +3,8 @@
 #   docker run -p 8000:8000 -v propwatch-data:/data -e PROPWATCH_SECRET_KEY=... propwatch
 #   docker run --no-healthcheck -v propwatch-data:/data -e PROPWATCH_DATABASE_URL=... propwatch worker
 # (the HEALTHCHECK asks the web server; a worker container serves none)
+# On a network, put nginx in front with deploy/nginx-propwatch.conf (TLS, per-client timeouts and
+# limits, uploads streamed through); docs/deploy.md.
 
 FROM python:3.11-slim AS build
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
