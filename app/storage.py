@@ -84,17 +84,21 @@ def safe_filename(name: str | None, fallback: str = "upload.bin") -> str:
 
 
 def sweep_tmp(settings: Settings, older_than_s: float = 3600.0) -> int:
-    """Remove uploads left in ``tmp/`` by a process that died mid-upload; returns how many went.
+    """Remove uploads, and files of deleted logs, left in ``tmp/`` by a process that died halfway;
+    returns how many went.
 
-    Only files older than ``older_than_s``: a running server may be writing the newer ones.
+    Only files older than ``older_than_s``: a running server may be writing the newer uploads (their
+    mtime), or deleting the newer files' logs (a moved file keeps its mtime: their ctime).
     """
     if not settings.tmp_dir.is_dir():
         return 0
     cutoff = time.time() - older_than_s
     removed = 0
-    for path in settings.tmp_dir.glob("upload-*"):
+    aged = [(p, "st_mtime") for p in settings.tmp_dir.glob("upload-*")]
+    aged += [(p, "st_ctime") for p in settings.tmp_dir.glob("deleted-*")]
+    for path, clock in aged:
         try:
-            if path.is_file() and path.stat().st_mtime < cutoff:
+            if path.is_file() and getattr(path.stat(), clock) < cutoff:
                 path.unlink()
                 removed += 1
         except FileNotFoundError:

@@ -48,12 +48,13 @@ def test_file_names_are_reduced_to_harmless_characters(given: str | None, kept: 
 def test_the_sweep_removes_only_old_unfinished_uploads(tmp_path: Path) -> None:
     settings = _settings(tmp_path)
     settings.tmp_dir.mkdir(parents=True)
-    old, new, other = (settings.tmp_dir / n for n in ("upload-old", "upload-new", "notes.txt"))
-    for path in (old, new, other):
+    names = ("upload-old", "upload-new", "notes.txt", "deleted-7-ab")
+    old, new, other, leaving = (settings.tmp_dir / n for n in names)
+    for path in (old, new, other, leaving):
         path.write_bytes(b"x")
     hours_ago = time.time() - 2 * 3600
-    os.utime(old, (hours_ago, hours_ago))
-    os.utime(other, (hours_ago, hours_ago))
+    for path in (old, other, leaving):  # the deleted log's file is old, but was moved here just now
+        os.utime(path, (hours_ago, hours_ago))
     assert sweep_tmp(settings) == 1
-    assert sorted(p.name for p in settings.tmp_dir.iterdir()) == ["notes.txt", "upload-new"]
+    assert sorted(p.name for p in settings.tmp_dir.iterdir()) == ["deleted-7-ab", "notes.txt", "upload-new"]
     assert sweep_tmp(_settings(tmp_path / "nowhere")) == 0

@@ -6,7 +6,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from sqlalchemy import Connection, Engine, create_engine, event
+from sqlalchemy import Connection, Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -68,3 +68,13 @@ def session_scope(factory: sessionmaker[Session]) -> Iterator[Session]:
         raise
     finally:
         session.close()
+
+
+def lock_blob(session: Session, sha256: str) -> None:
+    """Hold the lock of one log's bytes until the transaction ends, so that an upload of them and the
+    deletion of their log take turns: a PostgreSQL advisory lock keyed by the digest (SQLite's writers
+    take turns already: ``begin_write``)."""
+    if session.get_bind().dialect.name == "postgresql":
+        key = int(sha256[:15], 16)  # 60 bits: a bigint, collisions only make two logs wait for each other
+        session.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": key})
+

@@ -10,11 +10,11 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.config import Settings
-from app.db.engine import begin_write
+from app.db.engine import begin_write, lock_blob
 from app.db.models import FlightLog
 from app.logs.sniff import sniff
 from app.services import airframes, audit, jobs
-from app.storage import keep_upload, safe_filename, stage_upload
+from app.storage import StagedUpload, blob_path, keep_upload, safe_filename, stage_upload
 
 
 @dataclass(frozen=True)
@@ -36,8 +36,11 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
     staged = stage_upload(chunks, settings)
     try:
         begin_write(session)  # it reads (is it known?) and then writes: concurrent uploads must queue
+        lock_blob(session, staged.sha256)  # and a deletion of the same bytes' log waits, or is waited for
         existing = session.scalar(select(FlightLog).where(FlightLog.sha256 == staged.sha256))
         if existing is not None:
+            if not blob_path(settings, staged.sha256).exists():
+                _restore(session, settings, staged, existing, uploader)
             session.commit()  # ends the write transaction: the caller may go on to stage more bytes
             staged.path.unlink(missing_ok=True)
             return Ingested(existing, created=False)
@@ -66,3 +69,12 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
         staged.path.unlink(missing_ok=True)
         raise
     return Ingested(log, created=True)
+
+
+def _restore(session: Session, settings: Settings, staged: StagedUpload, log: FlightLog,
+             uploader: str | None) -> None:
+    """The stored log's file went missing and here are its bytes: keep them, and analyse it again."""
+    keep_upload(staged, settings)
+    jobs.enqueue(session=session, log_id=log.id, max_attempts=settings.job_max_attempts)
+    audit.record(session=session, actor=uploader, action="restore_file", target=f"log {log.id}",
+                 detail={"sha256": log.sha256})
