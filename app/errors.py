@@ -10,6 +10,7 @@
      +-- ConflictError       the request clashes with what is stored, e.g. a taken name (HTTP 409)
      +-- AuthError           no valid credentials (HTTP 401)
      +-- ForbiddenError      valid credentials, but the role may not do this (HTTP 403)
+     +-- DiskFullError       the data dir's disk has no room for the file (HTTP 507)
 
 Every error carries a one-line, human-readable reason; callers show ``str(err)`` as is.
 ``app.web.errors`` is the one place that maps them to HTTP statuses.
@@ -54,3 +55,12 @@ class AuthError(PropwatchError):
 
 class ForbiddenError(PropwatchError):
     """The caller's role does not allow this."""
+
+
+class DiskFullError(PropwatchError):
+    """The data dir's disk is full: the file was not stored, and nothing else was either."""
+
+    MESSAGE = "the server's disk is full: nothing was stored; reads still work, try writing again later"
+
+    def __init__(self) -> None:
+        super().__init__(self.MESSAGE)

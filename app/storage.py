@@ -3,6 +3,7 @@ PNGs under ``images/``. The database only holds their names."""
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
 import re
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.config import Settings
-from app.errors import InputError, UploadTooLargeError
+from app.errors import DiskFullError, InputError, UploadTooLargeError
 
 CHUNK_BYTES = 1024 * 1024
 _UNSAFE = re.compile(r"[^A-Za-z0-9._ ()+-]+")
@@ -53,6 +54,11 @@ def stage_upload(chunks: Iterable[bytes], settings: Settings) -> StagedUpload:
                 out.write(chunk)
         if size == 0:
             raise InputError("the upload is empty")
+    except OSError as err:
+        path.unlink(missing_ok=True)
+        if err.errno == errno.ENOSPC:
+            raise DiskFullError() from None
+        raise
     except BaseException:
         path.unlink(missing_ok=True)
         raise

@@ -5,6 +5,7 @@ its disk is full is a 507."""
 
 from __future__ import annotations
 
+import errno
 import logging
 from urllib.parse import quote
 
@@ -19,6 +20,7 @@ from app.errors import (
     AnalysisError,
     AuthError,
     ConflictError,
+    DiskFullError,
     ForbiddenError,
     InputError,
     LogFormatError,
@@ -30,7 +32,7 @@ from app.web.render import SECURITY_HEADERS
 
 log = logging.getLogger(__name__)
 UNAVAILABLE = "the database is unavailable or busy; try again shortly"
-DISK_FULL = "the server's disk is full: nothing was stored; reads still work, try writing again later"
+DISK_FULL = DiskFullError.MESSAGE
 SQLITE_FULL = 13  # sqlite3.SQLITE_FULL, "database or disk is full"
 PG_DISK_FULL = "53100"  # PostgreSQL's SQLSTATE disk_full
 
@@ -54,6 +56,7 @@ STATUS: dict[type[PropwatchError], int] = {
     ConflictError: 409,
     UploadTooLargeError: 413,
     AnalysisError: 422,
+    DiskFullError: 507,
 }
 
 
@@ -132,6 +135,14 @@ def install(app: FastAPI) -> None:
             return answer(request, 507, DISK_FULL)
         log.error("%s %s: the database cannot be used", request.method, request.url.path, exc_info=err)
         return answer(request, 503, UNAVAILABLE)
+
+    # a file the server writes on the way (a form's spooled upload) finds the data dir's disk full
+    @app.exception_handler(OSError)
+    async def _os_error(request: Request, err: OSError) -> Response:
+        if err.errno != errno.ENOSPC:
+            raise err
+        log.error("%s %s: the data dir's disk is full", request.method, request.url.path)
+        return answer(request, 507, DISK_FULL)
 
     # the contract's errors are {"detail": str}; FastAPI's own would be a list of objects
     @app.exception_handler(RequestValidationError)

@@ -12,7 +12,7 @@ from fastapi import APIRouter, File, Form, Request, UploadFile
 from fastapi.responses import Response
 
 from app.db.engine import begin_write
-from app.errors import ConflictError, InputError, LogFormatError, UploadTooLargeError
+from app.errors import ConflictError, DiskFullError, InputError, LogFormatError, UploadTooLargeError
 from app.services import airframes, baselines, history, ingest, removal
 from app.storage import CHUNK_BYTES, safe_filename
 from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep
@@ -21,7 +21,7 @@ from app.web.render import ACTIVE, REFRESH_S, attempt, flash, page, see_other
 from app.web.schemas import MAX_BASELINE_FLIGHTS, MAX_ID, DbId, Text
 
 router = APIRouter()
-UPLOAD_ERRORS = (LogFormatError, InputError, UploadTooLargeError)
+UPLOAD_ERRORS = (LogFormatError, InputError, UploadTooLargeError, DiskFullError)
 MAX_LISTED = 100
 _ID = re.compile(r"[0-9]{1,12}")
 
