@@ -16,6 +16,9 @@ COPY pyproject.toml README.md ./
 RUN mkdir app && touch app/__init__.py && pip install . && pip uninstall -y propwatch
 
 FROM python:3.11-slim
+# pg_dump and pg_restore for `propwatch backup` / `restore` on PostgreSQL
+RUN apt-get update && apt-get install -y --no-install-recommends postgresql-client \
+    && rm -rf /var/lib/apt/lists/*
 # The code runs from /app (templates, static files and migrations sit beside it), not site-packages.
 ENV PATH=/opt/venv/bin:$PATH PYTHONPATH=/app PYTHONUNBUFFERED=1 PROPWATCH_DATA_DIR=/data
 RUN groupadd --system --gid 10001 propwatch \

@@ -9,6 +9,7 @@ import sys
 from collections.abc import Sequence
 from datetime import UTC, datetime
 
+from app.cli_backup import add_backup_commands
 from app.cli_service import UsageError, add_service_commands
 from app.errors import AnalysisError, PropwatchError, SimulationError
 
@@ -203,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_analyze(commands)
     _add_simulate(commands)
     add_service_commands(commands)
+    add_backup_commands(commands)
     _add_upload(commands)
     return parser
 

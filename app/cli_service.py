@@ -47,7 +47,7 @@ def _settings_error(err: ValidationError) -> str:
     return f"PROPWATCH_{field}: {message}" if field else message
 
 
-def _service(run: Command) -> Command:
+def service_command(run: Command) -> Command:
     """Settings and database failures as one line on stderr instead of a traceback."""
 
     @functools.wraps(run)
@@ -67,13 +67,13 @@ def _service(run: Command) -> Command:
     return wrapped
 
 
-def _settings(**overrides: Any) -> Settings:
+def load_settings(**overrides: Any) -> Settings:
     from app.config import Settings
 
     return Settings(**overrides)
 
 
-def _engine(settings: Settings) -> Engine:
+def open_engine(settings: Settings) -> Engine:
     from app.db.engine import make_engine
     from app.storage import ensure_dirs
 
@@ -93,7 +93,7 @@ def _revisions(engine: Engine) -> tuple[str | None, str | None]:
     return current, ScriptDirectory.from_config(alembic_config("sqlite://")).get_current_head()
 
 
-def _require_schema(engine: Engine) -> None:
+def require_schema(engine: Engine) -> None:
     current, head = _revisions(engine)
     if current != head:
         state = "empty" if current is None else f"at revision {current}, this release needs {head}"
@@ -104,13 +104,16 @@ def _log_to_stderr() -> None:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
 
 
-@_service
+@service_command
 def _migrate(_args: argparse.Namespace) -> int:
     from app.db.migrate import upgrade
 
-    engine = _engine(_settings())
-    upgrade(engine)
-    print(f"the database schema is at revision {_revisions(engine)[0]}")
+    engine = open_engine(load_settings())
+    try:
+        upgrade(engine)
+        print(f"the database schema is at revision {_revisions(engine)[0]}")
+    finally:
+        engine.dispose()
     return 0
 
 
@@ -138,14 +141,14 @@ def _stop_with_parent(parent: int, stop: threading.Event) -> None:
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
-@_service
+@service_command
 def _worker(args: argparse.Namespace) -> int:
     from app.db.engine import session_factory
     from app.worker import GRACE_S, run_worker, stop_on_signals
 
-    settings = _settings()
-    engine = _engine(settings)
-    _require_schema(engine)
+    settings = load_settings()
+    engine = open_engine(settings)
+    require_schema(engine)
     _log_to_stderr()
     stop = threading.Event()
     stop_on_signals(stop)
@@ -167,13 +170,13 @@ def _read_password(from_stdin: bool) -> str:
     return password
 
 
-@_service
+@service_command
 def _user_create(args: argparse.Namespace) -> int:
     from app.db.engine import begin_write, session_factory, session_scope
     from app.services import users
 
-    engine = _engine(_settings())
-    _require_schema(engine)  # before the password is typed, not after
+    engine = open_engine(load_settings())
+    require_schema(engine)  # before the password is typed, not after
     password = _read_password(args.password_stdin)
     with session_scope(session_factory(engine)) as session:
         begin_write(session)  # a running server's writers may hold the lock: wait for it, do not fail
@@ -182,13 +185,13 @@ def _user_create(args: argparse.Namespace) -> int:
     return 0
 
 
-@_service
+@service_command
 def _token_create(args: argparse.Namespace) -> int:
     from app.db.engine import begin_write, session_factory, session_scope
     from app.services import users
 
-    engine = _engine(_settings())
-    _require_schema(engine)
+    engine = open_engine(load_settings())
+    require_schema(engine)
     with session_scope(session_factory(engine)) as session:
         begin_write(session)
         _, plain = users.create_token(session=session, name=args.name, role=args.role, created_by=None,
@@ -236,7 +239,7 @@ def _exit_on_sigterm(_signum: int, _frame: object) -> NoReturn:
     raise SystemExit(0)
 
 
-@_service
+@service_command
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
@@ -247,13 +250,13 @@ def _serve(args: argparse.Namespace) -> int:
     from app.web.app import create_app
     from app.web.protocol import bounded_headers
 
-    settings = _settings(**({"demo": True} if args.demo else {}))
+    settings = load_settings(**({"demo": True} if args.demo else {}))
     try:
         settings.signing_key  # noqa: B018 - refuse before anything is started
     except ValueError as err:
         raise UsageError(str(err)) from None
     _log_to_stderr()
-    engine = _engine(settings)
+    engine = open_engine(settings)
     upgrade(engine)
     if swept := sweep_tmp(settings):
         logging.getLogger("app.serve").info("removed %d unfinished upload(s) from %s", swept,
