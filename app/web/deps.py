@@ -106,6 +106,16 @@ async def current_principal(request: Request, session: SessionDep) -> Principal:
 PrincipalDep = Annotated[Principal, Depends(current_principal)]
 
 
+def logged_in_user(principal: PrincipalDep) -> Principal:
+    """A user logged in with a password, not an API token (which has no password or account page)."""
+    if principal.via_token or principal.user_id is None:
+        raise ForbiddenError("this is for a user logged in with a password; an API token has none")
+    return principal
+
+
+UserDep = Annotated[Principal, Depends(logged_in_user)]
+
+
 def require(role: str) -> Callable[[Principal], Principal]:
     """A dependency that lets through callers of ``role`` or above."""
 

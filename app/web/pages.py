@@ -19,7 +19,16 @@ from app.errors import AuthError, ForbiddenError
 from app.services import accounts, history, logins, users
 from app.web import pages_admin, pages_maintain
 from app.web.chart import similarity_chart
-from app.web.deps import CSRF_FIELD, LOGIN_KEY, Id, PrincipalDep, SessionDep, ViewerDep, csrf_token
+from app.web.deps import (
+    CSRF_FIELD,
+    LOGIN_KEY,
+    Id,
+    PrincipalDep,
+    SessionDep,
+    UserDep,
+    ViewerDep,
+    csrf_token,
+)
 from app.web.login_limits import LoginLimits, TooManyLogins
 from app.web.render import ACTIVE, REFRESH_S, attempt, check_form_csrf, flash, local_path, page, see_other
 from app.web.schemas import Text
@@ -84,11 +93,11 @@ def account(request: Request, principal: PrincipalDep) -> Response:
 
 
 @router.post("/account/password")
-def change_password(request: Request, session: SessionDep, principal: PrincipalDep,
+def change_password(request: Request, session: SessionDep, principal: UserDep,
                     current: Annotated[str, Form()], new: Annotated[str, Form()]) -> Response:
     key = request.session.get(LOGIN_KEY)
-    if principal.user_id is None or not isinstance(key, str):
-        raise ForbiddenError("an API token has no password; an admin makes and revokes tokens")
+    if principal.user_id is None or not isinstance(key, str):  # UserDep has made sure of both
+        raise ForbiddenError("this is for a user logged in with a password")
     user_id = principal.user_id
 
     def action() -> str:
