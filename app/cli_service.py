@@ -225,14 +225,22 @@ def _stop_workers(workers: list[subprocess.Popen[bytes]]) -> None:
 
 
 def _supervise(workers: list[subprocess.Popen[bytes]], settings: Settings, stop: threading.Event) -> None:
-    """Start a worker again when one exits while the server runs: its job is released by its lease."""
+    """Start a worker again when one exits while the server runs (its job is released by its lease), and
+    every PROPWATCH_TMP_SWEEP_S remove what died processes left in tmp/, not only at the next start."""
+    from app.storage import sweep_tmp
+
     log = logging.getLogger("app.serve")
-    while not stop.wait(SUPERVISE_S):
+    swept_at = time.monotonic()
+    while not stop.wait(min(SUPERVISE_S, settings.tmp_sweep_s)):
         for i, proc in enumerate(workers):
             if proc.poll() is not None and not stop.is_set():
                 log.warning("worker %d (pid %d) exited with %s; starting another", i, proc.pid,
                             proc.returncode)
                 workers[i] = _start_worker(settings)
+        if time.monotonic() - swept_at >= settings.tmp_sweep_s:
+            swept_at = time.monotonic()
+            if removed := sweep_tmp(settings):
+                log.info("removed %d unfinished upload(s) or deletion(s) from %s", removed, settings.tmp_dir)
 
 
 def _exit_on_sigterm(_signum: int, _frame: object) -> NoReturn:

@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -341,3 +342,24 @@ def test_serve_spools_an_upload_under_the_data_dir(data_dir: Path, migrated: Non
     assert answer.status_code == 400  # three megabytes of zeros are no flight log
     spooled = [link for link in seen if link.endswith("(deleted)")]
     assert spooled and all(link.startswith(spool_dir) for link in spooled), seen
+
+
+def test_serve_clears_unfinished_uploads_while_it_runs(data_dir: Path) -> None:
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
+    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40,
+            "PROPWATCH_TMP_SWEEP_S": "0.5"}
+    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "0"]
+    serve = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz"), timeout_s=60)
+        dead, fresh = data_dir / "tmp" / "upload-dead", data_dir / "tmp" / "upload-fresh"
+        for path in (dead, fresh):  # after the start-up sweep: only a sweep while serving finds them
+            path.write_bytes(b"half an upload")
+        hours_ago = time.time() - 2 * 3600
+        os.utime(dead, (hours_ago, hours_ago))  # as a process that died mid-upload two hours ago left it
+        wait_for(lambda: not dead.exists(), timeout_s=15)
+        assert fresh.exists()  # an upload that may still be running is left alone
+    finally:
+        serve.send_signal(signal.SIGTERM)
+        serve.communicate(timeout=60)
