@@ -12,6 +12,7 @@ from sqlalchemy.orm import Session
 from app.db.models import Airframe, Analysis, ApiToken, Baseline, FlightLog, Job, User
 from app.errors import NotFoundError
 from app.services import airframes
+from app.services.fleet_summary import fleet_rows
 
 SEVERITY = {"fault": 3, "suspect": 2, "unknown": 1, "healthy": 0}
 TREND_FLIGHTS = 8
@@ -93,10 +94,21 @@ def _summary(session: Session, airframe: Airframe, has_baseline: bool) -> Airfra
 
 
 def fleet(*, session: Session) -> list[AirframeSummary]:
-    """One row per airframe, worst latest verdict first, then the most recently flown."""
-    with_baseline = set(session.scalars(select(Baseline.airframe_id).where(Baseline.active)))
-    rows = [_summary(session, airframe, airframe.id in with_baseline)
-            for airframe in session.scalars(select(Airframe)).all()]
+    """One row per airframe, worst latest verdict first, then the most recently flown; in a fixed number
+    of statements (app.services.fleet_summary)."""
+    found = fleet_rows(session=session, trend_flights=TREND_FLIGHTS)
+    rows = []
+    for airframe in found.airframes:
+        ranked = found.ranked.get(airframe.id, [])
+        last = None
+        if ranked:
+            newest = ranked[0]
+            analysis = found.analyses.get(newest.analysis_id) if newest.analysis_id is not None else None
+            status = newest.job_status or ("done" if analysis is not None else "queued")
+            last = FlightEntry(found.logs[newest.log_id], analysis, status)
+        trend = [r.verdict or "unknown" for r in reversed(ranked)]
+        rows.append(AirframeSummary(airframe, ranked[0].flights if ranked else 0, last, trend,
+                                    airframe.id in found.with_baseline))
     return sorted(rows, key=lambda r: (-SEVERITY[r.verdict], -(r.last.when.timestamp() if r.last else 0.0),
                                        r.airframe.name))
 

@@ -1,0 +1,87 @@
+"""The fleet (page and GET /api/v1/airframes) is read in the same number of SQL statements whatever the
+fleet holds, and says for each airframe what its flights say: count, newest flight, its verdict and job
+state, the trend of the newest eight. On SQLite and PostgreSQL."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime, timedelta
+from typing import Any
+
+from sqlalchemy import Engine, event
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.db.models import Airframe, Analysis, FlightLog, Job
+from app.services import history
+
+START = datetime(2026, 6, 1, tzinfo=UTC)
+VERDICTS = ["healthy", "suspect", "fault", "healthy", "unknown"]
+
+
+def _seed(factory: sessionmaker[Session], airframes: int, flights: int, offset: int) -> dict[str, Any]:
+    """``airframes`` x ``flights`` logs, each re-scored once (two analyses, the later one counts) and
+    with a job; returns what the fleet must show per airframe name."""
+    expected: dict[str, Any] = {}
+    with factory() as session:
+        for a in range(airframes):
+            frame = Airframe(name=f"frame-{offset + a}")
+            session.add(frame)
+            session.flush()
+            flown = []
+            for f in range(flights):
+                # flight times out of upload order; every fourth log has no flight time (upload time counts)
+                when = START + timedelta(days=(f * 7) % flights, hours=a)
+                log = FlightLog(sha256=f"{offset + a:08d}{f:08d}".ljust(64, "0"), original_name=f"{f}.bin",
+                                size_bytes=1, format="dataflash-bin", airframe_id=frame.id,
+                                uploaded_at=when if f % 4 == 0 else START,
+                                flight_start_utc=None if f % 4 == 0 else when)
+                session.add(log)
+                session.flush()
+                verdict = VERDICTS[(a + f) % len(VERDICTS)]
+                for v in ("healthy", verdict):
+                    session.add(Analysis(log_id=log.id, engine_version="0.4", params={}, status="ok",
+                                         verdict=v, reason="", hover_windows=[]))
+                session.add(Job(kind="analyze", log_id=log.id, status="done" if f else "queued"))
+                flown.append((when, log.id, verdict, "done" if f else "queued"))
+            flown.sort(reverse=True)
+            newest = flown[0]
+            expected[frame.name] = {"flights": flights, "last": newest[1], "verdict": newest[2],
+                                    "status": newest[3], "trend": [v for _, _, v, _ in reversed(flown[:8])]}
+        session.commit()
+    return expected
+
+
+def _statements(engine: Engine, factory: sessionmaker[Session]) -> tuple[int, list[tuple[Any, ...]]]:
+    seen: list[str] = []
+
+    def count(_conn: Any, _cursor: Any, statement: str, *_args: Any) -> None:
+        seen.append(statement)
+
+    event.listen(engine, "before_cursor_execute", count)
+    try:
+        with factory() as session:
+            rows = history.fleet(session=session)
+            shown = [(r.airframe.name, r.flights, r.last.log.id if r.last else None, r.verdict,
+                      r.last.status if r.last else None, r.trend) for r in rows]
+    finally:
+        event.remove(engine, "before_cursor_execute", count)
+    return len(seen), shown
+
+
+def test_the_fleet_costs_the_same_statements_for_any_number_of_flights(
+        engine: Engine, factory: sessionmaker[Session]) -> None:
+    expected = _seed(factory, airframes=2, flights=3, offset=0)
+    small, shown_small = _statements(engine, factory)
+    expected |= _seed(factory, airframes=6, flights=25, offset=100)
+    with factory() as session:
+        session.add(Airframe(name="never-flown"))
+        session.commit()
+    large, shown_large = _statements(engine, factory)
+    assert small == large <= 6
+    assert len(shown_small) == 2
+    by_name = {name: (flights, last, verdict, status, trend)
+               for name, flights, last, verdict, status, trend in shown_large}
+    assert by_name.pop("never-flown") == (0, None, "unknown", None, [])
+    for name, want in expected.items():
+        assert by_name[name] == tuple(want[k] for k in ("flights", "last", "verdict", "status", "trend"))
+    severities = [history.SEVERITY[verdict] for _, _, _, verdict, _, _ in shown_large]
+    assert severities == sorted(severities, reverse=True)  # worst first
