@@ -26,8 +26,8 @@ class Ranked:
     job_status: str | None
 
 
-def _ranked(session: Session, limit: int) -> dict[int, list[Ranked]]:
-    """Per airframe, its ``limit`` newest flights, newest first."""
+def _ranked(session: Session, limit: int, airframe_id: int | None) -> dict[int, list[Ranked]]:
+    """Per airframe (every one, or the one asked for), its ``limit`` newest flights, newest first."""
     latest_analysis = (select(Analysis.log_id, func.max(Analysis.id).label("id"))
                        .group_by(Analysis.log_id).subquery())
     latest_job = select(Job.log_id, func.max(Job.id).label("id")).group_by(Job.log_id).subquery()
@@ -40,7 +40,8 @@ def _ranked(session: Session, limit: int) -> dict[int, list[Ranked]]:
                latest_analysis.c.id.label("analysis_id"), latest_job.c.id.label("job_id"))
         .outerjoin(latest_analysis, latest_analysis.c.log_id == FlightLog.id)
         .outerjoin(latest_job, latest_job.c.log_id == FlightLog.id)
-        .where(FlightLog.airframe_id.is_not(None))
+        .where(FlightLog.airframe_id.is_not(None) if airframe_id is None
+               else FlightLog.airframe_id == airframe_id)
         .subquery())
     statement = (select(ranked.c.airframe_id, ranked.c.log_id, ranked.c.rank, ranked.c.flights,
                         ranked.c.analysis_id, Analysis.verdict, Job.status)
@@ -64,13 +65,14 @@ class FleetRows:
     with_baseline: set[int]
 
 
-def fleet_rows(*, session: Session, trend_flights: int) -> FleetRows:
-    """Everything the fleet page shows, in five statements."""
-    ranked = _ranked(session, trend_flights)
+def fleet_rows(*, session: Session, trend_flights: int, airframe_id: int | None = None) -> FleetRows:
+    """Everything the fleet page shows (of one airframe, when asked), in five statements."""
+    ranked = _ranked(session, trend_flights, airframe_id)
     newest = [rows[0] for rows in ranked.values()]
     logs = {log.id: log for log in session.scalars(
         select(FlightLog).where(FlightLog.id.in_([r.log_id for r in newest])))}
     analysis_ids = [r.analysis_id for r in newest if r.analysis_id is not None]
     analyses = {a.id: a for a in session.scalars(select(Analysis).where(Analysis.id.in_(analysis_ids)))}
     with_baseline = set(session.scalars(select(Baseline.airframe_id).where(Baseline.active)))
-    return FleetRows(list(session.scalars(select(Airframe))), ranked, logs, analyses, with_baseline)
+    frames = select(Airframe) if airframe_id is None else select(Airframe).where(Airframe.id == airframe_id)
+    return FleetRows(list(session.scalars(frames)), ranked, logs, analyses, with_baseline)

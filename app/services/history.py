@@ -87,16 +87,8 @@ def _entries(session: Session, airframe_id: int | None) -> list[FlightEntry]:
     return sorted((entry(log) for log in logs), key=lambda e: (e.when, e.log.id), reverse=True)
 
 
-def _summary(session: Session, airframe: Airframe, has_baseline: bool) -> AirframeSummary:
-    flights = _entries(session, airframe.id)
-    trend = [f.verdict for f in reversed(flights[:TREND_FLIGHTS])]
-    return AirframeSummary(airframe, len(flights), flights[0] if flights else None, trend, has_baseline)
-
-
-def fleet(*, session: Session) -> list[AirframeSummary]:
-    """One row per airframe, worst latest verdict first, then the most recently flown; in a fixed number
-    of statements (app.services.fleet_summary)."""
-    found = fleet_rows(session=session, trend_flights=TREND_FLIGHTS)
+def _summaries(session: Session, airframe_id: int | None = None) -> list[AirframeSummary]:
+    found = fleet_rows(session=session, trend_flights=TREND_FLIGHTS, airframe_id=airframe_id)
     rows = []
     for airframe in found.airframes:
         ranked = found.ranked.get(airframe.id, [])
@@ -109,15 +101,23 @@ def fleet(*, session: Session) -> list[AirframeSummary]:
         trend = [r.verdict or "unknown" for r in reversed(ranked)]
         rows.append(AirframeSummary(airframe, ranked[0].flights if ranked else 0, last, trend,
                                     airframe.id in found.with_baseline))
-    return sorted(rows, key=lambda r: (-SEVERITY[r.verdict], -(r.last.when.timestamp() if r.last else 0.0),
-                                       r.airframe.name))
+    return rows
+
+
+def fleet(*, session: Session) -> list[AirframeSummary]:
+    """One row per airframe, worst latest verdict first, then the most recently flown; in a fixed number
+    of statements (app.services.fleet_summary)."""
+    return sorted(_summaries(session), key=lambda r: (-SEVERITY[r.verdict],
+                                                      -(r.last.when.timestamp() if r.last else 0.0),
+                                                      r.airframe.name))
 
 
 def summary(*, session: Session, airframe_id: int) -> AirframeSummary:
     """One airframe as ``fleet`` shows it; NotFoundError when there is none."""
-    airframe = airframes.get(session=session, airframe_id=airframe_id)
-    active = session.scalar(select(Baseline.id).where(Baseline.airframe_id == airframe_id, Baseline.active))
-    return _summary(session, airframe, active is not None)
+    found = _summaries(session, airframe_id)
+    if not found:
+        raise NotFoundError(f"no airframe {airframe_id}")
+    return found[0]
 
 
 def unassigned(*, session: Session) -> list[FlightEntry]:

@@ -7,7 +7,7 @@ from __future__ import annotations
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import Engine, event
+from sqlalchemy import Engine, event, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.db.models import Airframe, Analysis, FlightLog, Job
@@ -85,3 +85,25 @@ def test_the_fleet_costs_the_same_statements_for_any_number_of_flights(
         assert by_name[name] == tuple(want[k] for k in ("flights", "last", "verdict", "status", "trend"))
     severities = [history.SEVERITY[verdict] for _, _, _, verdict, _, _ in shown_large]
     assert severities == sorted(severities, reverse=True)  # worst first
+
+
+def test_one_airframe_costs_the_same_statements_as_the_fleet_does(engine: Engine,
+                                                                 factory: sessionmaker[Session]) -> None:
+    expected = _seed(factory, airframes=3, flights=12, offset=0)
+    with factory() as session:
+        ids = {a.name: a.id for a in session.scalars(select(Airframe))}
+    seen: list[str] = []
+
+    def count(_conn: Any, _cursor: Any, statement: str, *_args: Any) -> None:
+        seen.append(statement)
+
+    event.listen(engine, "before_cursor_execute", count)
+    try:
+        with factory() as session:
+            one = history.summary(session=session, airframe_id=ids["frame-1"])
+    finally:
+        event.remove(engine, "before_cursor_execute", count)
+    want = expected["frame-1"]
+    assert (one.flights, one.last.log.id if one.last else None, one.verdict, one.trend) == (
+        want["flights"], want["last"], want["verdict"], want["trend"])
+    assert len(seen) <= 6
