@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from datetime import datetime
 
 from sqlalchemy import func, select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, selectinload
 
 from app.db.models import Airframe, Analysis, ApiToken, Baseline, FlightLog, Job, User
 from app.errors import NotFoundError
@@ -83,7 +83,12 @@ def flight(*, session: Session, log_id: int) -> FlightEntry:
 
 
 def _entries(session: Session, airframe_id: int | None) -> list[FlightEntry]:
-    logs = session.scalars(select(FlightLog).where(FlightLog.airframe_id == airframe_id)).all()
+    """Every log of the airframe (None: of none) with its analyses, their axes and its jobs, in four
+    statements however many there are."""
+    logs = session.scalars(
+        select(FlightLog).where(FlightLog.airframe_id == airframe_id)
+        .options(selectinload(FlightLog.analyses).selectinload(Analysis.axes),
+                 selectinload(FlightLog.jobs))).all()
     return sorted((entry(log) for log in logs), key=lambda e: (e.when, e.log.id), reverse=True)
 
 

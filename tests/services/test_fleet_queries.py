@@ -107,3 +107,28 @@ def test_one_airframe_costs_the_same_statements_as_the_fleet_does(engine: Engine
     assert (one.flights, one.last.log.id if one.last else None, one.verdict, one.trend) == (
         want["flights"], want["last"], want["verdict"], want["trend"])
     assert len(seen) <= 6
+
+
+def test_an_airframe_history_costs_the_same_statements_for_any_number_of_flights(
+        engine: Engine, factory: sessionmaker[Session]) -> None:
+    counts = []
+    for flights, offset in ((3, 0), (30, 100)):
+        _seed(factory, airframes=1, flights=flights, offset=offset)
+        with factory() as session:
+            frame_id = session.scalars(select(Airframe.id).where(Airframe.name == f"frame-{offset}")).one()
+        seen: list[str] = []
+
+        def count(_conn: Any, _cursor: Any, statement: str, *_args: Any, seen: list[str] = seen) -> None:
+            seen.append(statement)
+
+        event.listen(engine, "before_cursor_execute", count)
+        try:
+            with factory() as session:
+                record = history.history(session=session, airframe_id=frame_id)
+                verdicts = [f.verdict for f in record.flights]
+                axes = [f.similarity("z") for f in record.flights]
+        finally:
+            event.remove(engine, "before_cursor_execute", count)
+        assert len(verdicts) == flights and axes == [None] * flights
+        counts.append(len(seen))
+    assert counts[0] == counts[1]
