@@ -9,7 +9,6 @@ import io
 import os
 import re
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -26,6 +25,7 @@ from app.cli import main
 from app.db.engine import make_engine, session_factory
 from app.db.models import ROLES, ApiToken, Base, Job, User
 from app.services import users
+from tests.serve_support import free_port, healthy, serve_env, serving
 from tests.services.conftest import wait_for
 
 PASSWORD = "a long enough password"
@@ -171,22 +171,16 @@ def test_the_cli_offers_the_roles_of_the_models() -> None:
     assert cli_service.ROLES == ROLES
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
 def test_serve_demo_seeds_the_fleet_serves_it_with_workers_and_stops_them_on_sigterm(
         data_dir: Path, factory: sessionmaker[Session]) -> None:
-    port = _free_port()
+    port = free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
     env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_WORKER_POLL_S": "0.2"}
     serve = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--demo", "--port", str(port),
                               "--workers", "2"], env=env, text=True, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE)
     try:
-        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz"), timeout_s=60)
+        wait_for(lambda: healthy(f"http://127.0.0.1:{port}/healthz"), timeout_s=60)
         with factory() as session:
             assert session.scalar(select(Job.id).where(Job.status == "queued")) is not None
 
@@ -214,13 +208,6 @@ def test_serve_demo_seeds_the_fleet_serves_it_with_workers_and_stops_them_on_sig
             os.kill(int(name.split(":")[1]), 0)
 
 
-def _healthy(url: str) -> bool:
-    try:
-        return httpx.get(url, timeout=2).status_code == 200
-    except httpx.HTTPError:
-        return False
-
-
 def _children(pid: int) -> set[int]:
     """Child processes of any thread of ``pid`` (a restarted worker is the supervising thread's child)."""
     tasks = Path(f"/proc/{pid}/task").iterdir()
@@ -228,13 +215,12 @@ def _children(pid: int) -> set[int]:
 
 
 def test_serve_starts_a_worker_again_when_one_dies(data_dir: Path) -> None:
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
-    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40}
+    port = free_port()
+    env = serve_env(data_dir)
     command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "2"]
     serve = subprocess.Popen(command, env=env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
-        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz") and len(_children(serve.pid)) == 2,
+        wait_for(lambda: healthy(f"http://127.0.0.1:{port}/healthz") and len(_children(serve.pid)) == 2,
                  timeout_s=60)
         first = _children(serve.pid)
         victim = min(first)
@@ -259,15 +245,13 @@ def _alive(pid: int) -> bool:
 
 
 def test_a_worker_exits_when_serve_is_killed(data_dir: Path) -> None:
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
-    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40,
-            "PROPWATCH_WORKER_POLL_S": "0.2"}
+    port = free_port()
+    env = serve_env(data_dir, worker_poll_s="0.2")
     command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "1"]
     serve = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     orphans: set[int] = set()
     try:
-        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz") and len(_children(serve.pid)) == 1,
+        wait_for(lambda: healthy(f"http://127.0.0.1:{port}/healthz") and len(_children(serve.pid)) == 1,
                  timeout_s=60)
         orphans = _children(serve.pid)
         serve.kill()  # SIGKILL: serve stops no one
@@ -313,46 +297,31 @@ def test_serve_spools_an_upload_under_the_data_dir(data_dir: Path, migrated: Non
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["token", "create", "uploader", "--role", "maintainer"]) == 0
     token = capsys.readouterr().out.strip()
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
-    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40}
-    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "0"]
-    serve = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     spool_dir = str(data_dir / "tmp")
     seen: list[str] = []
+    with serving(serve_env(data_dir)) as (serve, url):
 
-    def body() -> Iterator[bytes]:
-        yield (b'--b0undary\r\nContent-Disposition: form-data; name="file"; filename="big.bin"\r\n'
-               b"Content-Type: application/octet-stream\r\n\r\n")
-        for _ in range(48):  # 3 MB: past the parser's 1 MB in memory
-            yield b"\0" * 65536
-        # the server holds the part in a file now; look where, while the request is still open
-        wait_for(lambda: any(link.startswith(spool_dir) for link in _spooled_under(serve.pid)), timeout_s=10)
-        seen.extend(_spooled_under(serve.pid))
-        yield b"\r\n--b0undary--\r\n"
+        def body() -> Iterator[bytes]:
+            yield (b'--b0undary\r\nContent-Disposition: form-data; name="file"; filename="big.bin"\r\n'
+                   b"Content-Type: application/octet-stream\r\n\r\n")
+            for _ in range(48):  # 3 MB: past the parser's 1 MB in memory
+                yield b"\0" * 65536
+            # the server holds the part in a file now; look where, while the request is still open
+            wait_for(lambda: any(link.startswith(spool_dir) for link in _spooled_under(serve.pid)),
+                     timeout_s=10)
+            seen.extend(_spooled_under(serve.pid))
+            yield b"\r\n--b0undary--\r\n"
 
-    try:
-        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz"), timeout_s=60)
-        answer = httpx.post(f"http://127.0.0.1:{port}/api/v1/logs", content=body(), timeout=30,
+        answer = httpx.post(f"{url}/api/v1/logs", content=body(), timeout=30,
                             headers={"Authorization": f"Bearer {token}",
                                      "Content-Type": "multipart/form-data; boundary=b0undary"})
-    finally:
-        serve.send_signal(signal.SIGTERM)
-        serve.communicate(timeout=60)
     assert answer.status_code == 400  # three megabytes of zeros are no flight log
     spooled = [link for link in seen if link.endswith("(deleted)")]
     assert spooled and all(link.startswith(spool_dir) for link in spooled), seen
 
 
 def test_serve_clears_unfinished_uploads_while_it_runs(data_dir: Path) -> None:
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
-    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40,
-            "PROPWATCH_TMP_SWEEP_S": "0.5"}
-    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "0"]
-    serve = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        wait_for(lambda: _healthy(f"http://127.0.0.1:{port}/healthz"), timeout_s=60)
+    with serving(serve_env(data_dir, tmp_sweep_s="0.5")):
         dead, fresh = data_dir / "tmp" / "upload-dead", data_dir / "tmp" / "upload-fresh"
         for path in (dead, fresh):  # after the start-up sweep: only a sweep while serving finds them
             path.write_bytes(b"half an upload")
@@ -360,6 +329,3 @@ def test_serve_clears_unfinished_uploads_while_it_runs(data_dir: Path) -> None:
         os.utime(dead, (hours_ago, hours_ago))  # as a process that died mid-upload two hours ago left it
         wait_for(lambda: not dead.exists(), timeout_s=15)
         assert fresh.exists()  # an upload that may still be running is left alone
-    finally:
-        serve.send_signal(signal.SIGTERM)
-        serve.communicate(timeout=60)

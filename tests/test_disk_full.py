@@ -6,10 +6,7 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import socket
 import subprocess
-import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +16,7 @@ import pytest
 
 from app.cli import main
 from tests.conftest import realdata_path
-from tests.services.conftest import wait_for
+from tests.serve_support import serve_env, serving
 
 
 @dataclass
@@ -51,28 +48,8 @@ def small_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         capsys.readouterr()
         assert main(["token", "create", "uploader", "--role", "maintainer"]) == 0
         token = capsys.readouterr().out.strip()
-        with socket.socket() as sock:
-            sock.bind(("127.0.0.1", 0))
-            port = int(sock.getsockname()[1])
-        env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
-        env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_DATABASE_URL": database,
-                "PROPWATCH_SECRET_KEY": "s" * 40}
-        command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "0"]
-        serve = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        url = f"http://127.0.0.1:{port}"
-
-        def up() -> bool:
-            try:
-                return httpx.get(f"{url}/healthz", timeout=2).status_code == 200
-            except httpx.HTTPError:
-                return False
-
-        try:
-            wait_for(up, timeout_s=60)
+        with serving(serve_env(data_dir, database_url=database)) as (_, url):
             yield Full(url, token, data_dir)
-        finally:
-            serve.send_signal(signal.SIGTERM)
-            serve.wait(timeout=60)
     finally:
         subprocess.run(["umount", str(data_dir)], check=True)
 

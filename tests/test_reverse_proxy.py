@@ -22,16 +22,11 @@ import httpx
 import pytest
 
 from app.cli import main
+from tests.serve_support import free_port, serve_env, serving
 from tests.services.conftest import wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 NGINX = shutil.which("nginx") or "/usr/sbin/nginx"
-
-
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 @dataclass
@@ -79,11 +74,7 @@ def proxy(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     assert main(["migrate"]) == 0
     assert main(["user", "create", "crew", "--role", "maintainer", "--password-stdin"]) == 0
     capsys.readouterr()
-    app_port, https_port, http_port = _free_port(), _free_port(), _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
-    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40}
-    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(app_port), "--workers", "0"]
-    serve = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    app_port, https_port, http_port = free_port(), free_port(), free_port()
     nginx_dir = tmp_path / "nginx"
     nginx_dir.mkdir()
     top = _config(nginx_dir, https_port, http_port, app_port)
@@ -99,13 +90,12 @@ def proxy(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
             return False
 
     try:
-        wait_for(up, timeout_s=60)
-        yield Proxy(url, https_port)
+        with serving(serve_env(data_dir), app_port):
+            wait_for(up, timeout_s=60)
+            yield Proxy(url, https_port)
     finally:
         nginx.send_signal(signal.SIGQUIT)
         nginx.wait(timeout=30)
-        serve.send_signal(signal.SIGTERM)
-        serve.wait(timeout=60)
 
 
 def _login(client: httpx.Client) -> httpx.Response:

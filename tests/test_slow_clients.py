@@ -5,20 +5,16 @@ PROPWATCH_MAX_CONNECTIONS are served at once. Against a real serve process."""
 from __future__ import annotations
 
 import os
-import signal
 import socket
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-import httpx
 import pytest
 
 from app.cli import main
-from tests.services.conftest import wait_for
+from tests.serve_support import free_port, healthy, serve_env, serving
 
 
 @dataclass
@@ -30,10 +26,7 @@ class Serve:
         return socket.create_connection(("127.0.0.1", self.port), timeout=10)
 
     def healthy(self) -> bool:
-        try:
-            return httpx.get(f"http://127.0.0.1:{self.port}/healthz", timeout=2).status_code == 200
-        except httpx.HTTPError:
-            return False
+        return healthy(f"http://127.0.0.1:{self.port}/healthz")
 
 
 @pytest.fixture
@@ -48,22 +41,10 @@ def serve(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     capsys.readouterr()
     assert main(["token", "create", "uploader", "--role", "maintainer"]) == 0
     token = capsys.readouterr().out.strip()
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = int(sock.getsockname()[1])
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
-    env |= {"PROPWATCH_DATA_DIR": str(data_dir), "PROPWATCH_SECRET_KEY": "s" * 40,
-            "PROPWATCH_HEADER_TIMEOUT_S": "1", "PROPWATCH_BODY_IDLE_TIMEOUT_S": "1",
-            "PROPWATCH_MAX_CONNECTIONS": "40"}
-    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "0"]
-    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    server = Serve(port, token)
-    try:
-        wait_for(server.healthy, timeout_s=60)
-        yield server
-    finally:
-        process.send_signal(signal.SIGTERM)
-        process.wait(timeout=60)
+    port = free_port()
+    env = serve_env(data_dir, header_timeout_s="1", body_idle_timeout_s="1", max_connections="40")
+    with serving(env, port):
+        yield Serve(port, token)
 
 
 def _response(sock: socket.socket) -> bytes:

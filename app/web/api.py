@@ -22,6 +22,7 @@ from app.services.history import AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES, blob_path
 from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep, one_file
 from app.web.schemas import (
+    API_ERRORS,
     AirframeHistoryOut,
     AirframeOut,
     Axis,
@@ -38,9 +39,7 @@ from app.web.schemas import (
     problem,
 )
 
-router = APIRouter(prefix="/api/v1", tags=["api"], responses={
-    401: problem("no valid credentials"), 403: problem("the caller's role may not do this"),
-    422: problem("a field is missing or has the wrong type")})
+router = APIRouter(prefix="/api/v1", tags=["api"], responses=API_ERRORS)
 NOT_FOUND: dict[int | str, dict[str, Any]] = {404: problem("no such log or airframe")}
 
 

@@ -11,6 +11,7 @@ from app.db.engine import begin_write
 from app.services import accounts, history, logins, users
 from app.web.deps import AdminDep, Id, SessionDep
 from app.web.schemas import (
+    API_ERRORS,
     SessionsEnded,
     TokenCreated,
     TokenIn,
@@ -21,9 +22,7 @@ from app.web.schemas import (
     problem,
 )
 
-router = APIRouter(prefix="/api/v1", tags=["admin"], responses={
-    401: problem("no valid credentials"), 403: problem("the caller's role may not do this"),
-    422: problem("a field is missing or has the wrong type")})
+router = APIRouter(prefix="/api/v1", tags=["admin"], responses=API_ERRORS)
 NO_USER: dict[int | str, dict[str, Any]] = {404: problem("no such user")}
 
 

@@ -42,6 +42,12 @@ def problem(description: str) -> dict[str, Any]:
     return {"model": Problem, "description": description}
 
 
+# the errors every API route can answer
+API_ERRORS: dict[int | str, dict[str, Any]] = {
+    401: problem("no valid credentials"), 403: problem("the caller's role may not do this"),
+    422: problem("a field is missing or has the wrong type")}
+
+
 class _In(BaseModel):
     model_config = ConfigDict(extra="forbid")  # a misspelt field is an error, not silently ignored
 

@@ -4,6 +4,8 @@ state, the trend of the newest eight. On SQLite and PostgreSQL."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
@@ -50,7 +52,9 @@ def _seed(factory: sessionmaker[Session], airframes: int, flights: int, offset: 
     return expected
 
 
-def _statements(engine: Engine, factory: sessionmaker[Session]) -> tuple[int, list[tuple[Any, ...]]]:
+@contextmanager
+def _counted(engine: Engine) -> Iterator[list[str]]:
+    """The statements ``engine`` sends while the block runs."""
     seen: list[str] = []
 
     def count(_conn: Any, _cursor: Any, statement: str, *_args: Any) -> None:
@@ -58,12 +62,16 @@ def _statements(engine: Engine, factory: sessionmaker[Session]) -> tuple[int, li
 
     event.listen(engine, "before_cursor_execute", count)
     try:
-        with factory() as session:
-            rows = history.fleet(session=session)
-            shown = [(r.airframe.name, r.flights, r.last.log.id if r.last else None, r.verdict,
-                      r.last.status if r.last else None, r.trend) for r in rows]
+        yield seen
     finally:
         event.remove(engine, "before_cursor_execute", count)
+
+
+def _statements(engine: Engine, factory: sessionmaker[Session]) -> tuple[int, list[tuple[Any, ...]]]:
+    with _counted(engine) as seen, factory() as session:
+        rows = history.fleet(session=session)
+        shown = [(r.airframe.name, r.flights, r.last.log.id if r.last else None, r.verdict,
+                  r.last.status if r.last else None, r.trend) for r in rows]
     return len(seen), shown
 
 
@@ -92,17 +100,8 @@ def test_one_airframe_costs_the_same_statements_as_the_fleet_does(engine: Engine
     expected = _seed(factory, airframes=3, flights=12, offset=0)
     with factory() as session:
         ids = {a.name: a.id for a in session.scalars(select(Airframe))}
-    seen: list[str] = []
-
-    def count(_conn: Any, _cursor: Any, statement: str, *_args: Any) -> None:
-        seen.append(statement)
-
-    event.listen(engine, "before_cursor_execute", count)
-    try:
-        with factory() as session:
-            one = history.summary(session=session, airframe_id=ids["frame-1"])
-    finally:
-        event.remove(engine, "before_cursor_execute", count)
+    with _counted(engine) as seen, factory() as session:
+        one = history.summary(session=session, airframe_id=ids["frame-1"])
     want = expected["frame-1"]
     assert (one.flights, one.last.log.id if one.last else None, one.verdict, one.trend) == (
         want["flights"], want["last"], want["verdict"], want["trend"])
@@ -116,19 +115,10 @@ def test_an_airframe_history_costs_the_same_statements_for_any_number_of_flights
         _seed(factory, airframes=1, flights=flights, offset=offset)
         with factory() as session:
             frame_id = session.scalars(select(Airframe.id).where(Airframe.name == f"frame-{offset}")).one()
-        seen: list[str] = []
-
-        def count(_conn: Any, _cursor: Any, statement: str, *_args: Any, seen: list[str] = seen) -> None:
-            seen.append(statement)
-
-        event.listen(engine, "before_cursor_execute", count)
-        try:
-            with factory() as session:
-                record = history.history(session=session, airframe_id=frame_id)
-                verdicts = [f.verdict for f in record.flights]
-                axes = [f.similarity("z") for f in record.flights]
-        finally:
-            event.remove(engine, "before_cursor_execute", count)
+        with _counted(engine) as seen, factory() as session:
+            record = history.history(session=session, airframe_id=frame_id)
+            verdicts = [f.verdict for f in record.flights]
+            axes = [f.similarity("z") for f in record.flights]
         assert len(verdicts) == flights and axes == [None] * flights
         counts.append(len(seen))
     assert counts[0] == counts[1]
