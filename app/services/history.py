@@ -3,19 +3,21 @@ one flight. Nothing here reads a log or recomputes a score."""
 
 from __future__ import annotations
 
+import base64
 from dataclasses import dataclass
 from datetime import datetime
 
-from sqlalchemy import func, select
+from sqlalchemy import and_, func, or_, select
 from sqlalchemy.orm import Session, selectinload
 
 from app.db.models import Airframe, Analysis, ApiToken, Baseline, FlightLog, Job, User
-from app.errors import NotFoundError
+from app.errors import InputError, NotFoundError
 from app.services import airframes
 from app.services.fleet_summary import fleet_rows
 
 SEVERITY = {"fault": 3, "suspect": 2, "unknown": 1, "healthy": 0}
 TREND_FLIGHTS = 8
+PAGE_FLIGHTS = 100  # an airframe's flights per page of its history
 
 
 @dataclass(frozen=True)
@@ -59,8 +61,10 @@ class AirframeSummary:
 @dataclass(frozen=True)
 class AirframeHistory:
     airframe: Airframe
-    flights: list[FlightEntry]  # newest first
+    flights: list[FlightEntry]  # newest first: one page of them
     baselines: list[Baseline]  # newest first; the active one is marked
+    total: int = 0  # flights of the airframe, on every page
+    next: str | None = None  # the cursor of the page after this one; None: this is the last
 
 
 def log_status(log: FlightLog) -> str:
@@ -130,11 +134,38 @@ def unassigned(*, session: Session) -> list[FlightEntry]:
     return _entries(session, None)
 
 
-def history(*, session: Session, airframe_id: int) -> AirframeHistory:
-    """An airframe's flights with their latest verdicts, and its baselines."""
+def _cursor(entry: FlightEntry) -> str:
+    return base64.urlsafe_b64encode(f"{entry.when.isoformat()}|{entry.log.id}".encode()).decode()
+
+
+def _position(cursor: str) -> tuple[datetime, int]:
+    try:
+        when, log_id = base64.urlsafe_b64decode(cursor.encode()).decode().split("|")
+        return datetime.fromisoformat(when), int(log_id)
+    except ValueError:
+        raise InputError("the cursor is not one this server gave out; start again from the first page"
+                         ) from None
+
+
+def history(*, session: Session, airframe_id: int, before: str | None = None,
+            limit: int = PAGE_FLIGHTS) -> AirframeHistory:
+    """One page of an airframe's flights, newest first, with their latest verdicts (``before``: the
+    ``next`` cursor of the page above it), and its baselines; a fixed number of statements."""
     airframe = airframes.get(session=session, airframe_id=airframe_id)
     baselines = sorted(airframe.baselines, key=lambda b: b.id, reverse=True)
-    return AirframeHistory(airframe, _entries(session, airframe_id), baselines)
+    when = func.coalesce(FlightLog.flight_start_utc, FlightLog.uploaded_at)
+    query = select(FlightLog).where(FlightLog.airframe_id == airframe_id)
+    if before is not None:
+        at, log_id = _position(before)
+        query = query.where(or_(when < at, and_(when == at, FlightLog.id < log_id)))
+    logs = session.scalars(
+        query.order_by(when.desc(), FlightLog.id.desc()).limit(limit + 1)
+        .options(selectinload(FlightLog.analyses).selectinload(Analysis.axes),
+                 selectinload(FlightLog.jobs))).all()
+    page = [entry(log) for log in logs[:limit]]
+    total = session.scalar(select(func.count()).select_from(FlightLog)
+                           .where(FlightLog.airframe_id == airframe_id)) or 0
+    return AirframeHistory(airframe, page, baselines, total, _cursor(page[-1]) if len(logs) > limit else None)
 
 
 def counts(*, session: Session) -> dict[str, int]:

@@ -11,14 +11,14 @@ from __future__ import annotations
 from functools import partial
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, File, Form, Request, Response, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Query, Request, Response, UploadFile
 from fastapi.responses import FileResponse
 
 from app.db.engine import begin_write
 from app.db.models import Baseline
 from app.errors import NotFoundError
 from app.services import airframes, baselines, history, ingest, removal, reports
-from app.services.history import AirframeHistory, AirframeSummary, FlightEntry
+from app.services.history import PAGE_FLIGHTS, AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES, blob_path
 from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep, one_file
 from app.web.schemas import (
@@ -69,9 +69,7 @@ def _baseline_event(baseline: Baseline) -> BaselineEvent:
                          log_ids=sorted(s.log_id for s in baseline.sources))
 
 
-def _history(hist: AirframeHistory) -> AirframeHistoryOut:
-    summary = AirframeSummary(hist.airframe, len(hist.flights), hist.flights[0] if hist.flights else None,
-                              [], any(b.active for b in hist.baselines))
+def _history(hist: AirframeHistory, summary: AirframeSummary) -> AirframeHistoryOut:
     flights = [FlightRow(id=f.log.id, time=f.when, file=f.log.original_name,
                          verdict=f.verdict, status=f.status,  # type: ignore[arg-type]
                          axes={a.axis: AxisPoint(similarity=a.similarity,  # type: ignore[misc]
@@ -79,7 +77,7 @@ def _history(hist: AirframeHistory) -> AirframeHistoryOut:
                                for a in (f.analysis.axes if f.analysis else [])})
                for f in hist.flights]
     return AirframeHistoryOut(airframe=_airframe(summary), flights=flights,
-                              baselines=[_baseline_event(b) for b in hist.baselines])
+                              baselines=[_baseline_event(b) for b in hist.baselines], next=hist.next)
 
 
 # -- logs ----------------------------------------------------------------------------------------------
@@ -162,9 +160,15 @@ def get_airframe(airframe_id: Id, session: SessionDep, _: ViewerDep) -> Airframe
 
 
 @router.get("/airframes/{airframe_id}/history", responses=NOT_FOUND)
-def get_history(airframe_id: Id, session: SessionDep, _: ViewerDep) -> AirframeHistoryOut:
-    """Flights newest first with their latest scores, and every baseline set."""
-    return _history(history.history(session=session, airframe_id=airframe_id))
+def get_history(airframe_id: Id, session: SessionDep, _: ViewerDep,
+                before: Annotated[str | None, Query(description="the `next` of the page before; none: the "
+                                                                "newest flights", max_length=200)] = None,
+                limit: Annotated[int, Query(ge=1, le=500, description="flights per page")] = PAGE_FLIGHTS,
+                ) -> AirframeHistoryOut:
+    """One page of the airframe's flights, newest first with their latest scores (follow `next` for
+    older ones), and every baseline set."""
+    page = history.history(session=session, airframe_id=airframe_id, before=before, limit=limit)
+    return _history(page, history.summary(session=session, airframe_id=airframe_id))
 
 
 @router.post("/airframes/{airframe_id}/baselines", status_code=201, responses={

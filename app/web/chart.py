@@ -117,7 +117,8 @@ def _marker(baseline: Baseline, scored: list[FlightEntry]) -> Marker:
 
 
 def similarity_chart(history: AirframeHistory) -> Chart:
-    """Per-axis similarity and threshold of every scored flight, oldest on the left."""
+    """Per-axis similarity and threshold of the scored flights shown (one page of them), oldest on the
+    left."""
     scored = [f for f in reversed(history.flights) if any(f.similarity(a) is not None for a in AXES)]
     y_ticks = [Tick(_y(v), f"{v:.2f}", "end") for v in Y_TICKS]
     if not scored:

@@ -115,8 +115,9 @@ def fleet(request: Request, session: SessionDep, principal: ViewerDep) -> Respon
 
 
 @router.get("/airframes/{airframe_id}")
-def airframe(request: Request, session: SessionDep, principal: ViewerDep, airframe_id: Id) -> Response:
-    record = history.history(session=session, airframe_id=airframe_id)
+def airframe(request: Request, session: SessionDep, principal: ViewerDep, airframe_id: Id,
+             before: Annotated[str | None, Query(max_length=200)] = None) -> Response:
+    record = history.history(session=session, airframe_id=airframe_id, before=before)
     others = [(i, n) for i, n in history.airframe_names(session=session) if i != airframe_id]
     return page(request, "airframe.html", principal, history=record, chart=similarity_chart(record),
                 has_active=any(b.active for b in record.baselines), engine_version=ENGINE_VERSION,

@@ -214,8 +214,9 @@ class BaselineEvent(BaseModel):
 
 class AirframeHistoryOut(BaseModel):
     airframe: AirframeOut
-    flights: list[FlightRow] = Field(description="newest first")
+    flights: list[FlightRow] = Field(description="newest first: one page of them (`limit`)")
     baselines: list[BaselineEvent] = Field(description="newest first")
+    next: str | None = Field(description="pass as `before` for the page of older flights; null: none older")
 
 
 class BaselineOut(BaselineEvent):
