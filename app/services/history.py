@@ -18,6 +18,7 @@ from app.services.fleet_summary import fleet_rows
 SEVERITY = {"fault": 3, "suspect": 2, "unknown": 1, "healthy": 0}
 TREND_FLIGHTS = 8
 PAGE_FLIGHTS = 100  # an airframe's flights per page of its history
+UNASSIGNED_SHOWN = 50  # logs without an airframe listed on the fleet page
 
 
 @dataclass(frozen=True)
@@ -86,16 +87,6 @@ def flight(*, session: Session, log_id: int) -> FlightEntry:
     return entry(log)
 
 
-def _entries(session: Session, airframe_id: int | None) -> list[FlightEntry]:
-    """Every log of the airframe (None: of none) with its analyses, their axes and its jobs, in four
-    statements however many there are."""
-    logs = session.scalars(
-        select(FlightLog).where(FlightLog.airframe_id == airframe_id)
-        .options(selectinload(FlightLog.analyses).selectinload(Analysis.axes),
-                 selectinload(FlightLog.jobs))).all()
-    return sorted((entry(log) for log in logs), key=lambda e: (e.when, e.log.id), reverse=True)
-
-
 def _summaries(session: Session, airframe_id: int | None = None) -> list[AirframeSummary]:
     found = fleet_rows(session=session, trend_flights=TREND_FLIGHTS, airframe_id=airframe_id)
     rows = []
@@ -129,9 +120,16 @@ def summary(*, session: Session, airframe_id: int) -> AirframeSummary:
     return found[0]
 
 
-def unassigned(*, session: Session) -> list[FlightEntry]:
-    """Logs that name no board and got no airframe name at upload."""
-    return _entries(session, None)
+@dataclass(frozen=True)
+class Unassigned:
+    newest: list[FlightEntry]  # at most UNASSIGNED_SHOWN, newest first
+    total: int
+
+
+def unassigned(*, session: Session) -> Unassigned:
+    """The newest logs that name no board and got no airframe name at upload, and how many there are."""
+    page = history_page(session, None, None, UNASSIGNED_SHOWN)
+    return Unassigned(page[0], _count(session, None))
 
 
 def _cursor(entry: FlightEntry) -> str:
@@ -147,12 +145,10 @@ def _position(cursor: str) -> tuple[datetime, int]:
                          ) from None
 
 
-def history(*, session: Session, airframe_id: int, before: str | None = None,
-            limit: int = PAGE_FLIGHTS) -> AirframeHistory:
-    """One page of an airframe's flights, newest first, with their latest verdicts (``before``: the
-    ``next`` cursor of the page above it), and its baselines; a fixed number of statements."""
-    airframe = airframes.get(session=session, airframe_id=airframe_id)
-    baselines = sorted(airframe.baselines, key=lambda b: b.id, reverse=True)
+def history_page(session: Session, airframe_id: int | None, before: str | None,
+                 limit: int) -> tuple[list[FlightEntry], str | None]:
+    """``limit`` logs of an airframe (None: of none) newest first, below the cursor ``before``, with their
+    analyses, axes and jobs, in four statements; and the cursor of the next page, if there is one."""
     when = func.coalesce(FlightLog.flight_start_utc, FlightLog.uploaded_at)
     query = select(FlightLog).where(FlightLog.airframe_id == airframe_id)
     if before is not None:
@@ -163,9 +159,22 @@ def history(*, session: Session, airframe_id: int, before: str | None = None,
         .options(selectinload(FlightLog.analyses).selectinload(Analysis.axes),
                  selectinload(FlightLog.jobs))).all()
     page = [entry(log) for log in logs[:limit]]
-    total = session.scalar(select(func.count()).select_from(FlightLog)
-                           .where(FlightLog.airframe_id == airframe_id)) or 0
-    return AirframeHistory(airframe, page, baselines, total, _cursor(page[-1]) if len(logs) > limit else None)
+    return page, _cursor(page[-1]) if len(logs) > limit else None
+
+
+def _count(session: Session, airframe_id: int | None) -> int:
+    return session.scalar(select(func.count()).select_from(FlightLog)
+                          .where(FlightLog.airframe_id == airframe_id)) or 0
+
+
+def history(*, session: Session, airframe_id: int, before: str | None = None,
+            limit: int = PAGE_FLIGHTS) -> AirframeHistory:
+    """One page of an airframe's flights, newest first, with their latest verdicts (``before``: the
+    ``next`` cursor of the page above it), and its baselines; a fixed number of statements."""
+    airframe = airframes.get(session=session, airframe_id=airframe_id)
+    baselines = sorted(airframe.baselines, key=lambda b: b.id, reverse=True)
+    page, cursor = history_page(session, airframe_id, before, limit)
+    return AirframeHistory(airframe, page, baselines, _count(session, airframe_id), cursor)
 
 
 def counts(*, session: Session) -> dict[str, int]:

@@ -122,3 +122,16 @@ def test_an_airframe_history_costs_the_same_statements_for_any_number_of_flights
         assert len(verdicts) == flights and axes == [None] * flights
         counts.append(len(seen))
     assert counts[0] == counts[1]
+
+
+def test_the_fleet_page_lists_the_newest_logs_without_an_airframe_and_counts_them(
+        factory: sessionmaker[Session]) -> None:
+    with factory() as session:
+        for n in range(history.UNASSIGNED_SHOWN + 7):
+            session.add(FlightLog(sha256=f"{n:064d}", original_name=f"{n}.bin", size_bytes=1,
+                                  format="dataflash-bin", flight_start_utc=START + timedelta(minutes=n)))
+        session.commit()
+        shown = history.unassigned(session=session)
+    assert shown.total == history.UNASSIGNED_SHOWN + 7
+    assert [e.log.original_name for e in shown.newest] == [
+        f"{n}.bin" for n in reversed(range(7, history.UNASSIGNED_SHOWN + 7))]
