@@ -27,7 +27,8 @@ class Settings(BaseSettings):
     job_lease_s: float = Field(default=60.0, gt=0)
     job_max_attempts: int = Field(default=3, ge=1)
     job_retry_base_s: float = Field(default=5.0, ge=0)
-    worker_poll_s: float = Field(default=1.0, gt=0)
+    # only the fallback: a new job wakes idle workers at once (app.services.wakeup)
+    worker_poll_s: float = Field(default=5.0, gt=0)
     session_max_age_s: int = Field(default=14 * 24 * 3600, gt=0)
     # failed logins allowed per account and per client address within the window (app.web.login_limits)
     login_failures_per_account: int = Field(default=5, ge=1)
@@ -74,6 +75,10 @@ class Settings(BaseSettings):
     @property
     def images_dir(self) -> Path:
         return self.data_dir / "images"
+
+    @property
+    def features_dir(self) -> Path:
+        return self.data_dir / "features"
 
     @property
     def tmp_dir(self) -> Path:

@@ -16,13 +16,14 @@ import threading
 import time
 from types import FrameType
 
+from sqlalchemy import Engine
 from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
 from app.db.engine import make_engine, session_factory
 from app.errors import PropwatchError
-from app.services import analyses, jobs
+from app.services import analyses, jobs, wakeup
 
 log = logging.getLogger(__name__)
 GRACE_S = 30.0  # after a stop request, how long the current job may still run before it is released
@@ -142,11 +143,26 @@ def _run_one(factory: sessionmaker[Session], settings: Settings, job_id: int, lo
     return finished
 
 
+def _idle(waiter: wakeup.Waiter | None, stop: threading.Event, poll_s: float) -> None:
+    """Wait for a wake-up, the stop request or the poll interval, whichever comes first."""
+    deadline = time.monotonic() + poll_s
+    while not stop.is_set():
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return
+        if waiter is None:
+            stop.wait(left)
+            return
+        if waiter.wait(min(left, _TICK_S)):
+            return
+
+
 def run_worker(settings: Settings, *, name: str | None = None, stop: threading.Event | None = None,
                max_jobs: int | None = None, idle_exit: bool = False, grace_s: float = GRACE_S,
                factory: sessionmaker[Session] | None = None) -> int:
     """Claim and run jobs until ``stop`` is set, ``max_jobs`` were run or, with ``idle_exit``, no job is
-    due. Returns how many jobs were claimed. The schema must already be at head.
+    due. Returns how many jobs were claimed. The schema must already be at head. An idle worker is woken
+    by a new job (app.services.wakeup) and polls every ``worker_poll_s`` besides.
 
     A job released after the grace period may still run on in its daemon thread; its results are refused.
     """
@@ -156,6 +172,8 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
     if factory is None:
         engine = make_engine(settings.db_url)
         factory = session_factory(engine)
+    bind = factory.kw.get("bind")
+    waiter = wakeup.waiter_for(bind) if isinstance(bind, Engine) else None
     claimed = 0
     log.info("worker %s: started", name)
     try:
@@ -174,12 +192,14 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
             if ids is None:
                 if idle_exit:
                     break
-                stop.wait(settings.worker_poll_s)
+                _idle(waiter, stop, settings.worker_poll_s)
                 continue
             claimed += 1
             if not _run_one(factory, settings, *ids, name, stop, grace_s):
                 break
     finally:
+        if waiter is not None:
+            waiter.close()
         if engine is not None:
             engine.dispose()
     log.info("worker %s: stopped after %d job(s)", name, claimed)

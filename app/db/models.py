@@ -107,6 +107,8 @@ class Airframe(Base):
 
 class FlightLog(Base):
     __tablename__ = "flight_logs"
+    # an airframe's history, newest first, in keyset pages
+    __table_args__ = (Index("ix_flight_logs_airframe_flown", "airframe_id", "flown_at", "id"),)
 
     id: Mapped[int] = mapped_column(primary_key=True)
     sha256: Mapped[str] = mapped_column(String(64), unique=True)
@@ -116,11 +118,11 @@ class FlightLog(Base):
     uploader: Mapped[str | None] = mapped_column(String(64))  # user or token name
     uploaded_at: Mapped[datetime] = mapped_column(default=utcnow)
     flight_start_utc: Mapped[datetime | None]
+    # when it flew as far as the log tells, else when it was uploaded: what histories are sorted by
+    flown_at: Mapped[datetime] = mapped_column(default=utcnow)
     duration_s: Mapped[float | None] = mapped_column(Float)
     airframe_name_given: Mapped[str | None] = mapped_column(String(128))
-    airframe_id: Mapped[int | None] = mapped_column(
-        ForeignKey("airframes.id", ondelete="SET NULL"), index=True
-    )
+    airframe_id: Mapped[int | None] = mapped_column(ForeignKey("airframes.id", ondelete="SET NULL"))
 
     airframe: Mapped[Airframe | None] = relationship(back_populates="logs")
     jobs: Mapped[list[Job]] = relationship(back_populates="log", cascade="all, delete-orphan")
@@ -130,11 +132,14 @@ class FlightLog(Base):
 
 class Job(Base):
     __tablename__ = "jobs"
-    __table_args__ = (Index("ix_jobs_claim", "status", "run_after"),)
+    # claims take the most urgent due job: (status, priority, run_after); a log's latest job: (log_id, id)
+    __table_args__ = (Index("ix_jobs_claim", "status", "priority", "run_after"),
+                      Index("ix_jobs_log_latest", "log_id", "id"))
 
     id: Mapped[int] = mapped_column(primary_key=True)
     kind: Mapped[str] = mapped_column(String(32))  # "analyze"
-    log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"), index=True)
+    log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"))
+    priority: Mapped[int] = mapped_column(Integer, default=0, server_default=text("0"))  # lower runs first
     status: Mapped[str] = mapped_column(String(16), default="queued")
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     max_attempts: Mapped[int] = mapped_column(Integer, default=3)
@@ -180,9 +185,10 @@ class BaselineLog(Base):
 
 class Analysis(Base):
     __tablename__ = "analyses"
+    __table_args__ = (Index("ix_analyses_log_latest", "log_id", "id"),)  # a log's latest analysis
 
     id: Mapped[int] = mapped_column(primary_key=True)
-    log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"), index=True)
+    log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"))
     baseline_id: Mapped[int | None] = mapped_column(ForeignKey("baselines.id", ondelete="SET NULL"))
     engine_version: Mapped[str] = mapped_column(String(16))
     params: Mapped[dict[str, Any]]

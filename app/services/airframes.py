@@ -101,7 +101,7 @@ def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None,
                                                               Job.log_id.in_(moved_logs))))
         for log_id in moved_logs:
             if log_id not in queued:
-                jobs.enqueue(session=session, log_id=log_id, max_attempts=max_attempts)
+                jobs.enqueue(session=session, log_id=log_id, max_attempts=max_attempts, priority=jobs.RESCORE)
     board = drop.board_id
     audit.record(session=session, actor=actor, action="merge", target=f"airframe {keep_id}",
                  detail={"merged": drop_id, "merged_name": drop.name, "baselines": moved})

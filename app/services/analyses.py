@@ -42,6 +42,7 @@ def _identify(session: Session, row: FlightLog, flight: ParsedLog) -> None:
     identity = flight.identity
     row.duration_s = flight.duration_s
     row.flight_start_utc = flight.utc_start
+    row.flown_at = flight.utc_start or row.uploaded_at
     if not identity.board_id:
         return  # only the name given at upload, if any, can tell
     known = session.scalar(select(Airframe).where(Airframe.board_id == identity.board_id))

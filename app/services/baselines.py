@@ -75,7 +75,8 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
     queued = set(session.scalars(select(Job.log_id).where(Job.status == "queued", Job.log_id.in_(flights))))
     for log_id in session.scalars(flights):
         if log_id not in queued:
-            jobs.enqueue(session=session, log_id=log_id, max_attempts=settings.job_max_attempts)
+            jobs.enqueue(session=session, log_id=log_id, max_attempts=settings.job_max_attempts,
+                         priority=jobs.RESCORE)
     session.flush()
     audit.record(session=session, actor=actor, action="set_baseline", target=f"airframe {airframe.id}",
                  detail={"baseline": stored.id, "logs": ids, "note": stored.note})

@@ -31,7 +31,7 @@ def _ranked(session: Session, limit: int, airframe_id: int | None) -> dict[int, 
     latest_analysis = (select(Analysis.log_id, func.max(Analysis.id).label("id"))
                        .group_by(Analysis.log_id).subquery())
     latest_job = select(Job.log_id, func.max(Job.id).label("id")).group_by(Job.log_id).subquery()
-    when = func.coalesce(FlightLog.flight_start_utc, FlightLog.uploaded_at)
+    when = FlightLog.flown_at
     ranked = (
         select(FlightLog.airframe_id, FlightLog.id.label("log_id"),
                func.row_number().over(partition_by=FlightLog.airframe_id,

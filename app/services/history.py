@@ -4,8 +4,10 @@ one flight. Nothing here reads a log or recomputes a score."""
 from __future__ import annotations
 
 import base64
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
+from typing import Any
 
 from sqlalchemy import and_, func, or_, select
 from sqlalchemy.orm import Session, selectinload
@@ -26,19 +28,15 @@ class FlightEntry:
     log: FlightLog
     analysis: Analysis | None  # the latest one
     status: str  # queued | running | done | failed: of the log's latest job
+    error: str | None = None  # why the latest job failed, when it did
 
     @property
     def when(self) -> datetime:
-        return self.log.flight_start_utc or self.log.uploaded_at
+        return self.log.flown_at
 
     @property
     def verdict(self) -> str:
         return self.analysis.verdict if self.analysis is not None else "unknown"
-
-    @property
-    def error(self) -> str | None:
-        jobs = self.log.jobs
-        return jobs[-1].last_error if jobs and self.status == "failed" else None
 
     def similarity(self, axis: str) -> float | None:
         if self.analysis is None:
@@ -68,23 +66,33 @@ class AirframeHistory:
     next: str | None = None  # the cursor of the page after this one; None: this is the last
 
 
-def log_status(log: FlightLog) -> str:
-    """Of the latest job: a log queued again for re-scoring shows as queued until it is done."""
-    if not log.jobs:
-        return "done" if log.analyses else "queued"
-    return max(log.jobs, key=lambda j: j.id).status
+def _latest(model: type[Analysis] | type[Job], log_ids: list[int]) -> Any:
+    return select(func.max(model.id)).where(model.log_id.in_(log_ids)).group_by(model.log_id)
 
 
-def entry(log: FlightLog) -> FlightEntry:
-    latest = max(log.analyses, key=lambda a: a.id) if log.analyses else None
-    return FlightEntry(log, latest, log_status(log))
+def entries(session: Session, logs: Sequence[FlightLog]) -> list[FlightEntry]:
+    """The logs with their latest analysis (and its axes) and latest job, in three statements whatever
+    the number of logs and of analyses each has had (every re-score adds one)."""
+    ids = [log.id for log in logs]
+    if not ids:
+        return []
+    analyses = {a.log_id: a for a in session.scalars(
+        select(Analysis).where(Analysis.id.in_(_latest(Analysis, ids))).options(selectinload(Analysis.axes)))}
+    latest_jobs = {j.log_id: j for j in session.scalars(select(Job).where(Job.id.in_(_latest(Job, ids))))}
+    out = []
+    for log in logs:
+        analysis, job = analyses.get(log.id), latest_jobs.get(log.id)
+        # a log queued again for re-scoring shows as queued until it is done
+        status = job.status if job is not None else ("done" if analysis is not None else "queued")
+        out.append(FlightEntry(log, analysis, status, job.last_error if status == "failed" and job else None))
+    return out
 
 
 def flight(*, session: Session, log_id: int) -> FlightEntry:
     log = session.get(FlightLog, log_id)
     if log is None:
         raise NotFoundError(f"no log {log_id}")
-    return entry(log)
+    return entries(session, [log])[0]
 
 
 def _summaries(session: Session, airframe_id: int | None = None) -> list[AirframeSummary]:
@@ -149,16 +157,13 @@ def history_page(session: Session, airframe_id: int | None, before: str | None,
                  limit: int) -> tuple[list[FlightEntry], str | None]:
     """``limit`` logs of an airframe (None: of none) newest first, below the cursor ``before``, with their
     analyses, axes and jobs, in four statements; and the cursor of the next page, if there is one."""
-    when = func.coalesce(FlightLog.flight_start_utc, FlightLog.uploaded_at)
+    when = FlightLog.flown_at
     query = select(FlightLog).where(FlightLog.airframe_id == airframe_id)
     if before is not None:
         at, log_id = _position(before)
         query = query.where(or_(when < at, and_(when == at, FlightLog.id < log_id)))
-    logs = session.scalars(
-        query.order_by(when.desc(), FlightLog.id.desc()).limit(limit + 1)
-        .options(selectinload(FlightLog.analyses).selectinload(Analysis.axes),
-                 selectinload(FlightLog.jobs))).all()
-    page = [entry(log) for log in logs[:limit]]
+    logs = session.scalars(query.order_by(when.desc(), FlightLog.id.desc()).limit(limit + 1)).all()
+    page = entries(session, logs[:limit])
     return page, _cursor(page[-1]) if len(logs) > limit else None
 
 
@@ -186,7 +191,7 @@ def counts(*, session: Session) -> dict[str, int]:
 def flights(*, session: Session, log_ids: list[int]) -> list[FlightEntry]:
     """The given logs in the order asked; ids of logs that do not exist are left out."""
     rows = {log.id: log for log in session.scalars(select(FlightLog).where(FlightLog.id.in_(log_ids)))}
-    return [entry(rows[i]) for i in dict.fromkeys(log_ids) if i in rows]
+    return entries(session, [rows[i] for i in dict.fromkeys(log_ids) if i in rows])
 
 
 def baseline(*, session: Session, baseline_id: int | None) -> Baseline | None:

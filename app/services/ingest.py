@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from app.config import Settings
 from app.db.engine import begin_write, lock_blob
-from app.db.models import FlightLog
+from app.db.models import FlightLog, utcnow
 from app.logs.sniff import sniff
 from app.services import airframes, audit, jobs
 from app.storage import StagedUpload, blob_path, keep_upload, safe_filename, stage_upload
@@ -46,12 +46,14 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
             return Ingested(existing, created=False)
         fmt = sniff(str(staged.path))
         airframe = airframes.by_name(session=session, name=name, create=True) if name else None
+        now = utcnow()
         log = FlightLog(sha256=staged.sha256, original_name=safe_filename(filename),
-                        size_bytes=staged.size_bytes, format=fmt, uploader=uploader,
-                        airframe_name_given=name, airframe_id=airframe.id if airframe else None)
+                        size_bytes=staged.size_bytes, format=fmt, uploader=uploader, uploaded_at=now,
+                        flown_at=now, airframe_name_given=name, airframe_id=airframe.id if airframe else None)
         session.add(log)
         session.flush()
-        jobs.enqueue(session=session, log_id=log.id, max_attempts=settings.job_max_attempts)
+        jobs.enqueue(session=session, log_id=log.id, max_attempts=settings.job_max_attempts,
+                     priority=jobs.NEW_FLIGHT)
         audit.record(session=session, actor=uploader, action="upload", target=f"log {log.id}",
                      detail={"file": log.original_name, "sha256": log.sha256, "bytes": log.size_bytes})
         keep_upload(staged, settings)  # before the commit: a committed row always has its blob
@@ -75,6 +77,7 @@ def _restore(session: Session, settings: Settings, staged: StagedUpload, log: Fl
              uploader: str | None) -> None:
     """The stored log's file went missing and here are its bytes: keep them, and analyse it again."""
     keep_upload(staged, settings)
-    jobs.enqueue(session=session, log_id=log.id, max_attempts=settings.job_max_attempts)
+    jobs.enqueue(session=session, log_id=log.id, max_attempts=settings.job_max_attempts,
+                 priority=jobs.NEW_FLIGHT)
     audit.record(session=session, actor=uploader, action="restore_file", target=f"log {log.id}",
                  detail={"sha256": log.sha256})

@@ -15,14 +15,21 @@ from sqlalchemy.orm import Session
 
 from app.db.engine import begin_write
 from app.db.models import Job, utcnow
+from app.services import wakeup
 
 ANALYZE = "analyze"
+# Claims take the lowest priority first: a flight just uploaded is never stuck behind the re-scoring of
+# a whole airframe that a new baseline or a merge queued.
+NEW_FLIGHT = 0
+RESCORE = 10
 
 
-def enqueue(*, session: Session, log_id: int, max_attempts: int, kind: str = ANALYZE) -> Job:
-    """Queue a job in the caller's transaction."""
-    job = Job(kind=kind, log_id=log_id, status="queued", max_attempts=max_attempts, run_after=utcnow())
+def enqueue(*, session: Session, log_id: int, max_attempts: int, priority: int, kind: str = ANALYZE) -> Job:
+    """Queue a job in the caller's transaction; idle workers are woken when it commits."""
+    job = Job(kind=kind, log_id=log_id, status="queued", priority=priority, max_attempts=max_attempts,
+              run_after=utcnow())
     session.add(job)
+    wakeup.request(session)
     return job
 
 
@@ -38,7 +45,8 @@ def _rows(result: Any) -> int:
 
 
 def claim(*, session: Session, worker: str, lease_s: float, now: datetime | None = None) -> Job | None:
-    """Take the oldest job that is queued and due, or whose lease ran out; commits at once.
+    """Take the most urgent job, oldest first, that is queued and due, or whose lease ran out; commits
+    at once.
 
     One UPDATE decides: on PostgreSQL the candidate row is locked with SKIP LOCKED, so concurrent
     workers pick different jobs; SQLite runs one writer at a time, and the UPDATE re-checks the
@@ -46,7 +54,7 @@ def claim(*, session: Session, worker: str, lease_s: float, now: datetime | None
     """
     now = now or utcnow()
     candidate = (
-        select(Job.id).where(_claimable(now)).order_by(Job.run_after, Job.id).limit(1)
+        select(Job.id).where(_claimable(now)).order_by(Job.priority, Job.run_after, Job.id).limit(1)
         .with_for_update(skip_locked=True).scalar_subquery()
     )
     claimed = session.execute(

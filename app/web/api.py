@@ -94,7 +94,7 @@ def upload_log(request: Request, response: Response, session: SessionDep, settin
                                     filename=file.filename, airframe_name=airframe, uploader=principal.name)
     if not ingested.created:
         response.status_code = 200
-    return _log_ref(request, history.entry(ingested.log))
+    return _log_ref(request, history.entries(session, [ingested.log])[0])
 
 
 router.add_api_route(

@@ -12,7 +12,7 @@ from sqlalchemy import Engine, inspect, text
 from sqlalchemy.orm import Session
 
 from app.db.migrate import alembic_config, upgrade
-from app.db.models import Analysis, Base, Baseline
+from app.db.models import Analysis, Base, Baseline, FlightLog, Job
 
 
 def test_the_revision_chain_is_linear() -> None:
@@ -89,3 +89,34 @@ def test_the_user_sessions_table_comes_and_goes_with_its_revision(empty_engine: 
         command.downgrade(config, DETAILS)
     assert "user_sessions" not in inspect(empty_engine).get_table_names()
     assert "details" in _columns(empty_engine, "analyses")
+
+
+ORDER = "c3d5e7f9a1b2"  # jobs.priority, flight_logs.flown_at and the indexes that read them
+
+
+def test_flown_at_is_backfilled_and_queued_jobs_keep_their_place(empty_engine: Engine) -> None:
+    before = ScriptDirectory.from_config(alembic_config("sqlite://")).get_revision(ORDER).down_revision
+    assert isinstance(before, str)
+    upgrade(empty_engine, before)
+    uploaded, flew = datetime(2026, 12, 1, tzinfo=UTC), datetime(2026, 11, 3, 9, 30, tzinfo=UTC)
+    with empty_engine.begin() as conn:
+        insert = text("INSERT INTO flight_logs (id, sha256, original_name, size_bytes, format, uploaded_at, "
+                      "flight_start_utc) VALUES (:id, :sha, 'a.bin', 1, 'dataflash-bin', :up, :flew)")
+        conn.execute(insert, {"id": 1, "sha": "1" * 64, "up": uploaded, "flew": flew})
+        conn.execute(insert, {"id": 2, "sha": "2" * 64, "up": uploaded, "flew": None})
+        conn.execute(text("INSERT INTO jobs (id, kind, log_id, status, attempts, max_attempts, run_after, "
+                          "created_at) VALUES (1, 'analyze', 1, 'queued', 0, 3, :t, :t)"), {"t": uploaded})
+    upgrade(empty_engine)
+    with Session(empty_engine) as session:
+        assert session.get_one(FlightLog, 1).flown_at == flew
+        assert session.get_one(FlightLog, 2).flown_at == uploaded
+        assert session.get_one(Job, 1).priority == 0
+    indexes = {i["name"] for i in inspect(empty_engine).get_indexes("flight_logs")}
+    assert "ix_flight_logs_airframe_flown" in indexes
+
+    config = alembic_config(empty_engine.url.render_as_string(hide_password=False))
+    with empty_engine.begin() as conn:
+        config.attributes["connection"] = conn
+        command.downgrade(config, before)
+    assert "flown_at" not in _columns(empty_engine, "flight_logs")
+    assert "priority" not in _columns(empty_engine, "jobs")

@@ -18,8 +18,8 @@ def test_a_merge_queues_each_moved_flight_once(factory: sessionmaker[Session]) -
         session.add(Baseline(airframe_id=keep.id, engine_version="1", params={}, stats={}, reference={}))
         waiting, scored = make_log(session, "waiting.bin"), make_log(session, "scored.bin")
         waiting.airframe_id = scored.airframe_id = drop.id
-        jobs.enqueue(session=session, log_id=waiting.id, max_attempts=3)  # not run yet
-        done = jobs.enqueue(session=session, log_id=scored.id, max_attempts=3)
+        jobs.enqueue(session=session, log_id=waiting.id, max_attempts=3, priority=jobs.NEW_FLIGHT)  # not run
+        done = jobs.enqueue(session=session, log_id=scored.id, max_attempts=3, priority=jobs.NEW_FLIGHT)
         done.status = "done"
         session.commit()
         airframes.merge(session=session, keep_id=keep.id, drop_id=drop.id, actor="tests")

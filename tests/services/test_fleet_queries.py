@@ -35,7 +35,7 @@ def _seed(factory: sessionmaker[Session], airframes: int, flights: int, offset: 
                 log = FlightLog(sha256=f"{offset + a:08d}{f:08d}".ljust(64, "0"), original_name=f"{f}.bin",
                                 size_bytes=1, format="dataflash-bin", airframe_id=frame.id,
                                 uploaded_at=when if f % 4 == 0 else START,
-                                flight_start_utc=None if f % 4 == 0 else when)
+                                flight_start_utc=None if f % 4 == 0 else when, flown_at=when)
                 session.add(log)
                 session.flush()
                 verdict = VERDICTS[(a + f) % len(VERDICTS)]
@@ -129,7 +129,7 @@ def test_the_fleet_page_lists_the_newest_logs_without_an_airframe_and_counts_the
     with factory() as session:
         for n in range(history.UNASSIGNED_SHOWN + 7):
             session.add(FlightLog(sha256=f"{n:064d}", original_name=f"{n}.bin", size_bytes=1,
-                                  format="dataflash-bin", flight_start_utc=START + timedelta(minutes=n)))
+                                  format="dataflash-bin", flown_at=START + timedelta(minutes=n)))
         session.commit()
         shown = history.unassigned(session=session)
     assert shown.total == history.UNASSIGNED_SHOWN + 7

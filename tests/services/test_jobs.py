@@ -18,7 +18,7 @@ from tests.services.conftest import make_log
 def queue(factory: sessionmaker[Session], count: int = 1, max_attempts: int = 3) -> list[int]:
     with factory() as session:
         queued = [jobs.enqueue(session=session, log_id=make_log(session, f"{n}.bin").id,
-                               max_attempts=max_attempts) for n in range(count)]
+                               max_attempts=max_attempts, priority=jobs.NEW_FLIGHT) for n in range(count)]
         session.commit()
         return [job.id for job in queued]
 
@@ -190,3 +190,17 @@ def test_concurrent_failures_are_all_recorded(factory: sessionmaker[Session]) ->
         failed = sum(pool.map(churn, ["w1", "w2", "w3", "w4"]))
     assert failed == 160
     assert sum(load(factory, job_id).attempts for job_id in ids) == 160
+
+
+def test_a_new_flight_is_claimed_before_the_rescores_queued_ahead_of_it(
+        factory: sessionmaker[Session]) -> None:
+    with factory() as session:
+        rescores = [jobs.enqueue(session=session, log_id=make_log(session, f"old{n}.bin").id, max_attempts=3,
+                                 priority=jobs.RESCORE) for n in range(5)]
+        session.commit()
+        new = jobs.enqueue(session=session, log_id=make_log(session, "new.bin").id, max_attempts=3,
+                           priority=jobs.NEW_FLIGHT)
+        session.commit()
+        order = [new.id] + [job.id for job in rescores]
+    assert [claim(factory, "w") for _ in order] == order
+    assert claim(factory, "w") is None

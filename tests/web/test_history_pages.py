@@ -24,7 +24,8 @@ def _seed(server: Server, flights: int) -> tuple[int, list[int]]:
         for n in range(flights):
             when = START + timedelta(hours=(n * 13) % flights) if n != 1 else START  # n=0 and n=1 tie
             log = FlightLog(sha256=f"{n:064d}", original_name=f"{n}.bin", size_bytes=1,
-                            format="dataflash-bin", airframe_id=frame.id, flight_start_utc=when)
+                            format="dataflash-bin", airframe_id=frame.id, flight_start_utc=when,
+                            flown_at=when)
             session.add(log)
             session.flush()
             session.add(Analysis(log_id=log.id, engine_version="0.4", params={}, status="ok",

@@ -13,7 +13,7 @@ START = datetime(2024, 5, 1, 9, 0, tzinfo=UTC)
 
 def flight(log_id: int, day: int, z: float | None) -> FlightEntry:
     log = FlightLog(id=log_id, original_name=f"f{log_id}.bin", flight_start_utc=START + timedelta(days=day),
-                    uploaded_at=START)
+                    uploaded_at=START, flown_at=START + timedelta(days=day))
     if z is None:
         return FlightEntry(log, None, "queued")
     analysis = Analysis(id=log_id, verdict="fault" if z < 0.6 else "healthy")
