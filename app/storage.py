@@ -1,5 +1,6 @@
 """Files under the data dir: uploads streamed to ``tmp/`` while hashed, then kept as ``blobs/<sha256>``;
-PNGs under ``images/``. The database only holds their names."""
+PNGs under ``images/``; each log's scoring features as ``features/<log id>.npz`` (a cache: the log can
+always give them again). The database only holds their names."""
 
 from __future__ import annotations
 
@@ -69,6 +70,23 @@ def blob_path(settings: Settings, sha256: str) -> Path:
     if not SHA256_HEX.fullmatch(sha256):
         raise InputError("not a sha256 digest")
     return settings.blobs_dir / sha256
+
+
+def features_path(settings: Settings, log_id: int) -> Path:
+    return settings.features_dir / f"{log_id}.npz"
+
+
+def write_atomically(path: Path, data: bytes) -> None:
+    """Readers see the old file or the new one, never half of one (two workers may write the same)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as out:
+            out.write(data)
+        os.replace(name, path)
+    except BaseException:
+        Path(name).unlink(missing_ok=True)
+        raise
 
 
 def keep_upload(staged: StagedUpload, settings: Settings) -> Path:

@@ -13,22 +13,22 @@ import numpy.typing as npt
 from app.analysis import ENGINE_VERSION
 from app.analysis.baseline import AxisBaseline, Range, build_axis, greys, pattern, robust_range
 from app.analysis.evidence import MIN_RATE_HZ, Evidence, unknown_reason
-from app.analysis.hover import HoverConfig, HoverWindow, hover_report, hover_windows
+from app.analysis.features import Cut, FlightFeatures, extract, stream_like
+from app.analysis.hover import HoverConfig, HoverWindow, hover_windows
 from app.analysis.prior import BETWEEN_FLIGHT_PRIOR, BETWEEN_FLOOR
 from app.analysis.rotors import (
     RotorSummary,
     SecondOpinion,
     combine,
-    motor_count,
     raising_signal,
     second_opinion,
     summarize,
 )
 from app.analysis.sdp import SdpParams
-from app.analysis.segments import AXES, Segments, cut_segments, evenly, segment_length
+from app.analysis.segments import AXES, Segments, cut_segments, segment_length
 from app.analysis.verdict import AxisScore, FlightVerdict, flight_verdict
 from app.errors import AnalysisError
-from app.logs.model import AccelStream, FlightLog
+from app.logs.model import FlightLog
 
 Mode = Literal["paper", "baseline"]
 U8 = npt.NDArray[np.uint8]
@@ -116,12 +116,6 @@ class FlightResult:
     second: SecondOpinion | None = None
 
 
-def _stream_like(log: FlightLog, source: str | None) -> AccelStream | None:
-    """The baseline's kind of stream when the flight has it, else the best one it has."""
-    same = [a for a in log.accel if a.source == source]
-    return min(same, key=lambda a: a.instance) if same else log.best_accel()
-
-
 def _group_size(cfg: AnalysisConfig, samples: int, rate_hz: float) -> int:
     return max(1, int(round(cfg.group_s * rate_hz / samples)))
 
@@ -144,7 +138,7 @@ def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()
     samples = 0
     for log in logs:
         windows = hover_windows(log, cfg.hover)
-        stream = _stream_like(log, source)
+        stream = stream_like(log, source)
         rate = stream.rate_hz if stream is not None else 0.0  # a median over every sample: once
         if stream is None or not windows or rate < MIN_RATE_HZ:
             sizes.append(0)
@@ -179,21 +173,37 @@ def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()
                     combine(summaries))
 
 
+def cut_of(cfg: AnalysisConfig) -> Cut:
+    return Cut(cfg.hover, cfg.segment_s, cfg.max_scored_segments)
+
+
+def features_for(log: FlightLog, baseline: Baseline | None) -> FlightFeatures:
+    """What scoring the flight against ``baseline`` needs from the log (None: against none yet)."""
+    if baseline is None:
+        return extract(log, cut_of(AnalysisConfig()))
+    return extract(log, cut_of(baseline.config), baseline.source, baseline.segment_samples)
+
+
 def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
     """Score the flight's hover segments, from all its steady stretches together, against the baseline,
     per axis, then the flight."""
+    return score_flight(features_for(log, baseline), baseline)
+
+
+def score_flight(features: FlightFeatures, baseline: Baseline) -> FlightResult:
+    """``analyze_flight`` from a flight's features; ValueError when they do not fit the baseline."""
     cfg = baseline.config
-    report = hover_report(log, cfg.hover)
+    if not features.fits(baseline.source, baseline.segment_samples, cut_of(cfg)):
+        raise ValueError("the features were cut for another baseline")
+    report, rate, segs = features.report, features.rate_hz, features.segments
     windows = report.windows
-    stream = _stream_like(log, baseline.source)
-    rate = stream.rate_hz if stream is not None else None
-    if stream is None or rate is None or rate < MIN_RATE_HZ or not windows:
-        return FlightResult(log.path, windows, "unknown", unknown_reason(report, rate, None), {}, {}, None)
-    segs = evenly(cut_segments(stream, windows, baseline.segment_samples, rate), cfg.max_scored_segments)
+    if segs is None or rate is None:
+        return FlightResult(features.file, windows, "unknown", unknown_reason(report, rate, None), {}, {},
+                            None)
     group = baseline.group_size
     evidence = Evidence(report.steady_s, len(windows), len(segs), baseline.segment_samples / rate, group)
     if not evidence.enough:
-        return FlightResult(log.path, windows, "unknown", unknown_reason(report, rate, evidence), {}, {},
+        return FlightResult(features.file, windows, "unknown", unknown_reason(report, rate, evidence), {}, {},
                             None, evidence)
     groups = len(segs) / group  # independent groups; the sliding ones overlap
 
@@ -204,21 +214,20 @@ def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
         return (AxisScore(float(np.median(sims)), ref.threshold(groups), ref.suspect_below(groups),
                           tuple(sims), len(segs)), pattern(grey.sum(axis=0), len(grey)))
 
-    # The axes (and the rotors' summary) are independent and numpy/OpenCV release the GIL in their
-    # loops: one thread each.
-    with ThreadPoolExecutor(max_workers=len(AXES) + 1) as pool:
-        rotors = pool.submit(summarize, log, windows, stream)
+    # the axes are independent and numpy/OpenCV release the GIL in their loops: one thread each
+    with ThreadPoolExecutor(max_workers=len(AXES)) as pool:
         scored = dict(zip(AXES, pool.map(score, AXES), strict=True))
-        summary = rotors.result()
     scores = {axis: s for axis, (s, _) in scored.items()}
     binaries = {axis: b for axis, (_, b) in scored.items()}
-    second = second_opinion(summary, baseline.rotors, motor_count(log))
+    assert features.rotors is not None  # summarised wherever there are segments
+    second = second_opinion(features.rotors, baseline.rotors, features.motors)
     verdict, reason = with_second_opinion(*flight_verdict(scores, thin=baseline.thin), second)
     stream_text = f"{segs.source}[{segs.instance}] at {segs.rate_hz:.0f} Hz"
     if segs.source != baseline.source:
         reason += f"; scored on {segs.source}, the baseline was built on {baseline.source}"
     reason += "; " + agreement(verdict, second)
-    return FlightResult(log.path, windows, verdict, reason, scores, binaries, stream_text, evidence, second)
+    return FlightResult(features.file, windows, verdict, reason, scores, binaries, stream_text, evidence,
+                        second)
 
 
 def with_second_opinion(verdict: FlightVerdict, reason: str,

@@ -1,5 +1,6 @@
-"""Run one analysis job: read the kept log, find its airframe, score it against the active baseline,
-write the PNGs, and store the result with the job's completion in one short transaction."""
+"""Run one analysis job: read the kept log (or the features kept from it), find its airframe, score it
+against the active baseline, write the PNGs, and store the result with the job's completion in one
+short transaction."""
 
 from __future__ import annotations
 
@@ -15,8 +16,9 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.document import second_opinion_dict, suspect_rotor
+from app.analysis.features import FlightFeatures, from_bytes, to_bytes
 from app.analysis.pipeline import Baseline as EngineBaseline
-from app.analysis.pipeline import FlightResult, analyze_flight
+from app.analysis.pipeline import FlightResult, cut_of, features_for, score_flight
 from app.analysis.render import render_axis_png
 from app.analysis.stored import baseline_from_dict
 from app.config import Settings
@@ -26,7 +28,7 @@ from app.errors import AnalysisError, LogFormatError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
 from app.services import airframes, jobs
-from app.storage import blob_path
+from app.storage import blob_path, features_path, write_atomically
 
 log = logging.getLogger(__name__)
 _HINT = re.compile(r"[^\w .-]+")
@@ -92,34 +94,67 @@ def _images(settings: Settings, log_id: int, result: FlightResult,
     return paths
 
 
+def _read(path: Path) -> ParsedLog:
+    if not path.exists():  # e.g. the data dir is not mounted on this worker's machine: worth a retry
+        raise FileNotFoundError(errno.ENOENT, "the log's file is missing", str(path))
+    try:
+        return read_log(path)
+    except LogFormatError as err:
+        raise PermanentJobError(str(err)) from None
+
+
+def _kept_features(settings: Settings, log_id: int) -> FlightFeatures | None:
+    """The features kept when the log was first analysed; None when there are none this engine reads."""
+    try:
+        return from_bytes(features_path(settings, log_id).read_bytes())
+    except FileNotFoundError:
+        return None
+    except AnalysisError as err:
+        log.info("log %d: %s; reading the log again", log_id, err)
+        return None
+
+
+def _airframe(factory: sessionmaker[Session], log_id: int,
+              flight: ParsedLog | None) -> tuple[int | None, Baseline | None] | None:
+    """The log's airframe (found from the flight when it is read for the first time) and its active
+    baseline; None when the log was deleted meanwhile."""
+    with factory() as session:
+        begin_write(session)  # reads the log and its airframe, then writes them
+        row = session.get(FlightLog, log_id)
+        if row is None:
+            return None
+        if flight is not None:
+            _identify(session, row, flight)
+        stored = _active_baseline(session, row.airframe_id)
+        airframe_id = row.airframe_id
+        session.commit()  # the airframe is kept even when its baseline is refused below
+    return airframe_id, stored
+
+
 def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, worker: str) -> bool:
     """Analyse the log of a claimed job; False when the job was taken over meanwhile (nothing stored).
 
-    PermanentJobError for a log that cannot be read, or an active baseline this engine refuses (built
-    by another engine version); other errors are worth a retry.
+    A log analysed before is scored from the features kept then, without reading it, unless the
+    baseline needs another cut of it. PermanentJobError for a log that cannot be read, or an active
+    baseline this engine refuses (built by another engine version); other errors are worth a retry.
     """
     with factory() as session:
         job = session.get(Job, job_id)
         if job is None:
             return False
         log_id, path = job.log_id, blob_path(settings, job.log.sha256)
-    if not path.exists():  # e.g. the data dir is not mounted on this worker's machine: worth a retry
-        raise FileNotFoundError(errno.ENOENT, "the log's file is missing", str(path))
-    try:
-        flight = read_log(path)
-    except LogFormatError as err:
-        raise PermanentJobError(str(err)) from None
-    with factory() as session:
-        begin_write(session)  # reads the log and its airframe, then writes them
-        row = session.get(FlightLog, log_id)
-        if row is None:
-            return False  # deleted meanwhile
-        _identify(session, row, flight)
-        stored = _active_baseline(session, row.airframe_id)
-        airframe_id = row.airframe_id
-        session.commit()  # the airframe is kept even when its baseline is refused below
+    features = _kept_features(settings, log_id)
+    flight = _read(path) if features is None else None
+    found = _airframe(factory, log_id, flight)
+    if found is None:
+        return False  # deleted meanwhile
+    airframe_id, stored = found
     baseline = _engine_baseline(stored)
-    result = analyze_flight(flight, baseline) if baseline is not None else None
+    if features is None or (baseline is not None and not features.fits(
+            baseline.source, baseline.segment_samples, cut_of(baseline.config))):
+        features = features_for(flight or _read(path), baseline)
+        write_atomically(features_path(settings, log_id), to_bytes(features))
+    result = score_flight(features, baseline) if baseline is not None else None
     images = _images(settings, log_id, result, baseline) if result and baseline and result.axes else {}
     try:
         analysis = _analysis_row(log_id, stored, baseline, result, airframe_id, images)

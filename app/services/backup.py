@@ -61,6 +61,9 @@ def check(*, session: Session, settings: Settings) -> CheckReport:
     if settings.images_dir.is_dir():
         report.files_without_rows += [f"images/{p.name}" for p in sorted(settings.images_dir.iterdir())
                                       if p.name not in ids]
+    if settings.features_dir.is_dir():
+        report.files_without_rows += [f"features/{p.name}" for p in sorted(settings.features_dir.iterdir())
+                                      if p.name.removesuffix(".npz") not in ids]
     if settings.tmp_dir.is_dir():
         report.leftovers = [f"tmp/{p.name}" for p in sorted(settings.tmp_dir.iterdir())]
     return report

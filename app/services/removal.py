@@ -18,7 +18,7 @@ from app.db.engine import lock_blob
 from app.db.models import BaselineLog, FlightLog
 from app.errors import ConflictError, NotFoundError
 from app.services import audit
-from app.storage import blob_path, ensure_dirs
+from app.storage import blob_path, ensure_dirs, features_path
 
 
 def delete_log(*, session: Session, settings: Settings, log_id: int, actor: str | None) -> str:
@@ -47,6 +47,7 @@ def delete_log(*, session: Session, settings: Settings, log_id: int, actor: str 
         raise
     leaving.unlink(missing_ok=True)
     shutil.rmtree(settings.images_dir / str(log_id), ignore_errors=True)
+    features_path(settings, log_id).unlink(missing_ok=True)
     return name
 
 

@@ -17,6 +17,7 @@ from app.config import Settings
 from app.db.models import FlightLog, Job, utcnow
 from app.services import baselines
 from app.sim.simulator import FlightOptions, simulate_flight
+from app.storage import blob_path, features_path
 from app.worker import run_worker
 from tests.conftest import PROPCUT_BINARIES, realdata_path
 from tests.services.conftest import (
@@ -219,3 +220,56 @@ def test_a_baseline_of_another_engine_fails_its_jobs_at_once_with_what_to_do(
     with factory() as session:  # the flight still found its airframe, where the baseline is set again
         assert session.get_one(FlightLog, later).airframe_id == airframe_id
     assert len(analyses_of(factory, later)) == 0 and not list(settings.images_dir.glob("*/*.png"))
+
+
+def test_a_flight_uploaded_during_a_rescore_is_analysed_before_the_rescored_ones(
+        factory: sessionmaker[Session], settings: Settings) -> None:
+    good = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
+    cut = ingest_file(factory, settings, realdata_path(CUT), airframe="propcut rig")
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    with factory() as session:
+        airframe_id = session.get_one(FlightLog, good).airframe_id
+        assert airframe_id is not None
+        baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
+                               note="", actor="tests")
+    new = ingest_file(factory, settings, realdata_path("propcut/10_mm_cut_hover_1.BIN"),
+                      airframe="propcut rig")
+    assert run_worker(settings, max_jobs=1, factory=factory) == 1
+    assert latest_job(factory, new).status == "done"
+    assert [latest_job(factory, log_id).status for log_id in (good, cut)] == ["queued", "queued"]
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+
+
+def test_a_new_baseline_rescores_from_the_kept_features_without_reading_the_logs(
+        factory: sessionmaker[Session], settings: Settings) -> None:
+    good = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
+    cut = ingest_file(factory, settings, realdata_path(CUT), airframe="propcut rig")
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    kept = {log_id: features_path(settings, log_id) for log_id in (good, cut)}
+    assert all(path.is_file() for path in kept.values())
+    with factory() as session:
+        airframe_id = session.get_one(FlightLog, cut).airframe_id
+        assert airframe_id is not None
+        baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
+                               note="", actor="tests")
+        blob = blob_path(settings, session.get_one(FlightLog, cut).sha256)
+    hidden = blob.with_name("hidden")
+    blob.rename(hidden)  # the cut flight's log cannot be read: only its features can score it
+    kept[good].write_bytes(b"damaged")  # the healthy one's features are unreadable: its log is read again
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    assert latest_job(factory, cut).status == "done" and latest_job(factory, good).status == "done"
+    from_features = analyses_of(factory, cut)[-1]
+    assert from_features.status == "ok" and from_features.verdict in {"suspect", "fault"}
+    assert analyses_of(factory, good)[-1].verdict == "healthy"
+    assert kept[good].read_bytes() != b"damaged"  # written again from the log
+
+    hidden.rename(blob)
+    kept[cut].unlink()
+    with factory() as session:
+        session.add(Job(kind="analyze", log_id=cut, status="queued", max_attempts=3, run_after=utcnow()))
+        session.commit()
+    assert run_worker(settings, idle_exit=True, factory=factory) == 1
+    from_log = analyses_of(factory, cut)[-1]
+    assert (from_log.verdict, from_log.reason) == (from_features.verdict, from_features.reason)
+    assert [(a.axis, a.similarity, a.threshold) for a in from_log.axes] == [
+        (a.axis, a.similarity, a.threshold) for a in from_features.axes]

@@ -38,7 +38,8 @@ def test_delete_removes_the_log_its_file_and_pictures_and_keeps_baseline_flights
     token = server.token("maintainer")
     healthy, cut = _two_flights_with_a_baseline(server, token)
     images = server.settings.images_dir / str(cut)
-    assert any(images.iterdir())
+    features = server.settings.features_dir / f"{cut}.npz"
+    assert any(images.iterdir()) and features.is_file()
     with server.client(token) as client:
         sha = client.get(f"/api/v1/logs/{cut}").json()
         blobs_before = sorted(p.name for p in server.settings.blobs_dir.iterdir())
@@ -54,6 +55,7 @@ def test_delete_removes_the_log_its_file_and_pictures_and_keeps_baseline_flights
         problem(client.delete(f"/api/v1/logs/{cut}"), 404)
     assert sha["status"] == "done"
     assert len(list(server.settings.blobs_dir.iterdir())) == 1 and not images.exists()
+    assert not features.exists() and (server.settings.features_dir / f"{healthy}.npz").is_file()
     assert _count(server, FlightLog) == 1
     assert _count(server, Job, log_id=cut) == 0 and _count(server, Analysis, log_id=cut) == 0
     assert _count(server, Analysis, log_id=healthy) >= 1

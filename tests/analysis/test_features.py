@@ -1,0 +1,75 @@
+"""A flight's kept features score it exactly as its log does, for a baseline they fit; one they do not
+fit is refused, and stored bytes of another engine or format are not read."""
+
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from app.analysis import ENGINE_VERSION
+from app.analysis.features import from_bytes, to_bytes
+from app.analysis.hover import HoverConfig
+from app.analysis.pipeline import (
+    AnalysisConfig,
+    analyze_flight,
+    build_baseline,
+    cut_of,
+    features_for,
+    score_flight,
+)
+from app.errors import AnalysisError
+from app.logs import read_log
+from tests.conftest import realdata_path
+
+
+@pytest.mark.parametrize("flight", ["propcut/good_prop_hover_2.BIN", "propcut/25_mm_cut_hover_1.BIN",
+                                    "parser/erlebrain_APM_22.BIN"])
+def test_features_kept_before_any_baseline_score_as_the_log_does(flight: str) -> None:
+    baseline = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))])
+    log = read_log(realdata_path(flight))
+    kept = from_bytes(to_bytes(features_for(log, None)))  # as the first analysis stores them
+    assert kept.fits(baseline.source, baseline.segment_samples, cut_of(baseline.config))
+    direct, stored = analyze_flight(log, baseline), score_flight(kept, baseline)
+    assert (stored.verdict, stored.reason, stored.stream, stored.windows) == (
+        direct.verdict, direct.reason, direct.stream, direct.windows)
+    assert stored.axes == direct.axes and stored.evidence == direct.evidence
+    assert stored.second == direct.second
+    for axis, binary in direct.binaries.items():
+        assert np.array_equal(stored.binaries[axis], binary)
+    if flight.startswith("propcut"):
+        assert direct.axes, direct.reason  # a real score was compared, not two unknowns
+
+
+def test_features_of_another_cut_do_not_fit_and_are_refused() -> None:
+    baseline = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))])
+    features = features_for(read_log(realdata_path("propcut/good_prop_hover_2.BIN")), None)
+    cut = cut_of(baseline.config)
+    assert not features.fits(baseline.source, baseline.segment_samples * 2, cut)
+    assert not features.fits(baseline.source, baseline.segment_samples,
+                             replace(cut, hover=HoverConfig(min_duration_s=8.0)))
+    assert features.stream is not None
+    other_kind = [s for s, _ in features.streams if s != features.stream[0]]
+    assert all(not features.fits(kind, baseline.segment_samples, cut) for kind in other_kind)
+    other = replace(baseline, config=AnalysisConfig(max_scored_segments=64))
+    with pytest.raises(ValueError, match="another baseline"):
+        score_flight(features, other)
+
+
+def test_stored_features_of_another_engine_or_damaged_bytes_are_not_read() -> None:
+    data = to_bytes(features_for(read_log(realdata_path("propcut/good_prop_hover_2.BIN")), None))
+    with np.load(io.BytesIO(data)) as npz:
+        arrays = {name: npz[name] for name in npz.files}
+    meta = json.loads(arrays["meta"].tobytes())
+    assert meta["engine"] == ENGINE_VERSION
+    meta["engine"] = "0.1"
+    out = io.BytesIO()
+    np.savez_compressed(out, **{**arrays, "meta": np.frombuffer(json.dumps(meta).encode(), np.uint8)})
+    with pytest.raises(AnalysisError, match="another engine"):
+        from_bytes(out.getvalue())
+    for broken in (data[: len(data) // 2], b"", b"not an npz at all"):
+        with pytest.raises(AnalysisError, match="cannot be read"):
+            from_bytes(broken)
