@@ -30,6 +30,8 @@ def main() -> None:
         base_log, flight_log = read_log(healthy), read_log(damaged)
     build_s, analyze_s = [], []
     for _ in range(args.runs):
+        for stream in (*base_log.accel, *flight_log.accel):  # as a freshly read log: no rate known yet
+            stream.__dict__.pop("rate_hz", None)
         started = time.perf_counter()
         baseline = build_baseline([base_log])
         built = time.perf_counter()

@@ -6,6 +6,7 @@ Times are seconds since the log's first timestamp (``FlightLog.start_us`` on the
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from datetime import datetime
 from typing import Literal
 
@@ -30,8 +31,9 @@ class _Sampled:
 
     t_s: FloatArray
 
-    @property
+    @cached_property
     def rate_hz(self) -> float:
+        """A median over every sample: worth computing once (the times are never changed after reading)."""
         return median_rate_hz(self.t_s)
 
     def __len__(self) -> int:
