@@ -6,8 +6,8 @@ Times are seconds since the log's first timestamp (``FlightLog.start_us`` on the
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
 from datetime import datetime
+from functools import cached_property
 from typing import Literal
 
 import numpy as np

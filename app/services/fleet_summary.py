@@ -1,16 +1,16 @@
 """The fleet page's rows in a fixed number of statements, however many flights the fleet holds.
 
-Each airframe's flights are ranked newest first in the database (a window over flight_logs, joined to
-each log's latest analysis and latest job), and only the top TREND_FLIGHTS of each come back: the
-count, the latest flight and the trend. The latest flights' rows are then loaded in one query each.
+Each airframe's TREND_FLIGHTS newest flights come back with their latest analysis and job, and its
+count of flights beside: the latest flight and the trend. The latest flights' rows are then loaded in
+one query each.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sqlalchemy import func, select
-from sqlalchemy.orm import Session
+from sqlalchemy import func, select, true
+from sqlalchemy.orm import Session, aliased
 
 from app.db.models import Airframe, Analysis, Baseline, FlightLog, Job
 
@@ -27,32 +27,44 @@ class Ranked:
 
 
 def _ranked(session: Session, limit: int, airframe_id: int | None) -> dict[int, list[Ranked]]:
-    """Per airframe (every one, or the one asked for), its ``limit`` newest flights, newest first."""
-    latest_analysis = (select(Analysis.log_id, func.max(Analysis.id).label("id"))
-                       .group_by(Analysis.log_id).subquery())
-    latest_job = select(Job.log_id, func.max(Job.id).label("id")).group_by(Job.log_id).subquery()
-    when = FlightLog.flown_at
-    ranked = (
-        select(FlightLog.airframe_id, FlightLog.id.label("log_id"),
-               func.row_number().over(partition_by=FlightLog.airframe_id,
-                                      order_by=(when.desc(), FlightLog.id.desc())).label("rank"),
-               func.count().over(partition_by=FlightLog.airframe_id).label("flights"),
-               latest_analysis.c.id.label("analysis_id"), latest_job.c.id.label("job_id"))
-        .outerjoin(latest_analysis, latest_analysis.c.log_id == FlightLog.id)
-        .outerjoin(latest_job, latest_job.c.log_id == FlightLog.id)
-        .where(FlightLog.airframe_id.is_not(None) if airframe_id is None
-               else FlightLog.airframe_id == airframe_id)
-        .subquery())
-    statement = (select(ranked.c.airframe_id, ranked.c.log_id, ranked.c.rank, ranked.c.flights,
-                        ranked.c.analysis_id, Analysis.verdict, Job.status)
-                 .outerjoin(Analysis, Analysis.id == ranked.c.analysis_id)
-                 .outerjoin(Job, Job.id == ranked.c.job_id)
-                 .where(ranked.c.rank <= limit)
-                 .order_by(ranked.c.airframe_id, ranked.c.rank))
+    """Per airframe (every one, or the one asked for), its ``limit`` newest flights, newest first.
+
+    Every part is read from an index, so the cost follows the number of airframes, not of flights:
+    each airframe's newest flights from (airframe_id, flown_at, id), each one's latest analysis and job
+    from (log_id, id), the counts from (airframe_id, ...) alone.
+    """
+    frames = select(Airframe.id)
+    frame = (frames if airframe_id is None else frames.where(Airframe.id == airframe_id)).subquery()
+    log = aliased(FlightLog)
+    newest = (select(log.id, log.flown_at).where(log.airframe_id == frame.c.id)
+              .order_by(log.flown_at.desc(), log.id.desc()).limit(limit))
+    if session.get_bind().dialect.name == "postgresql":  # its planner needs the lateral join spelled out
+        top = newest.lateral()
+        pairs = (select(frame.c.id.label("airframe_id"), top.c.id.label("log_id"), top.c.flown_at)
+                 .join(top, true()))
+    else:  # SQLite has no LATERAL, and walks the index per airframe for the correlated IN
+        ids = newest.with_only_columns(log.id).correlate(frame).scalar_subquery()
+        pairs = (select(frame.c.id.label("airframe_id"), FlightLog.id.label("log_id"), FlightLog.flown_at)
+                 .join(FlightLog, FlightLog.id.in_(ids)))
+    flights = pairs.subquery()
+    latest_analysis = select(func.max(Analysis.id)).where(Analysis.log_id == flights.c.log_id)
+    latest_job = select(func.max(Job.id)).where(Job.log_id == flights.c.log_id)
+    picked = select(flights, latest_analysis.scalar_subquery().label("analysis_id"),
+                    latest_job.scalar_subquery().label("job_id")).subquery()
+    statement = (select(picked.c.airframe_id, picked.c.log_id, picked.c.analysis_id, Analysis.verdict,
+                        Job.status)
+                 .outerjoin(Analysis, Analysis.id == picked.c.analysis_id)
+                 .outerjoin(Job, Job.id == picked.c.job_id)
+                 .order_by(picked.c.airframe_id, picked.c.flown_at.desc(), picked.c.log_id.desc()))
+    counted = select(FlightLog.airframe_id, func.count()).group_by(FlightLog.airframe_id)
+    if airframe_id is not None:
+        counted = counted.where(FlightLog.airframe_id == airframe_id)
+    counts = {frame_id: int(n) for frame_id, n in session.execute(counted) if frame_id is not None}
     out: dict[int, list[Ranked]] = {}
-    for airframe_id, log_id, rank, flights, analysis_id, verdict, status in session.execute(statement):
-        out.setdefault(airframe_id, []).append(
-            Ranked(airframe_id, log_id, rank, flights, analysis_id, verdict, status))
+    for frame_id, log_id, analysis_id, verdict, status in session.execute(statement):
+        rows = out.setdefault(frame_id, [])
+        rows.append(Ranked(frame_id, log_id, len(rows) + 1, counts.get(frame_id, 0), analysis_id, verdict,
+                           status))
     return out
 
 
@@ -66,7 +78,7 @@ class FleetRows:
 
 
 def fleet_rows(*, session: Session, trend_flights: int, airframe_id: int | None = None) -> FleetRows:
-    """Everything the fleet page shows (of one airframe, when asked), in five statements."""
+    """Everything the fleet page shows (of one airframe, when asked), in six statements."""
     ranked = _ranked(session, trend_flights, airframe_id)
     newest = [rows[0] for rows in ranked.values()]
     logs = {log.id: log for log in session.scalars(

@@ -84,7 +84,7 @@ def test_the_fleet_costs_the_same_statements_for_any_number_of_flights(
         session.add(Airframe(name="never-flown"))
         session.commit()
     large, shown_large = _statements(engine, factory)
-    assert small == large <= 6
+    assert small == large <= 7
     assert len(shown_small) == 2
     by_name = {name: (flights, last, verdict, status, trend)
                for name, flights, last, verdict, status, trend in shown_large}
@@ -105,7 +105,7 @@ def test_one_airframe_costs_the_same_statements_as_the_fleet_does(engine: Engine
     want = expected["frame-1"]
     assert (one.flights, one.last.log.id if one.last else None, one.verdict, one.trend) == (
         want["flights"], want["last"], want["verdict"], want["trend"])
-    assert len(seen) <= 6
+    assert len(seen) <= 7
 
 
 def test_an_airframe_history_costs_the_same_statements_for_any_number_of_flights(
