@@ -7,6 +7,7 @@ import logging
 import re
 import secrets
 from dataclasses import dataclass
+from datetime import timedelta
 
 from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerificationError
@@ -19,6 +20,7 @@ from app.errors import AuthError, ConflictError, InputError, NotFoundError
 from app.services import audit
 
 TOKEN_PREFIX = "pw_"
+STAMP_EVERY = timedelta(minutes=1)  # how fresh a token's last_used_at is kept
 MIN_PASSWORD_CHARS = 10
 _NAME = re.compile(r"[A-Za-z0-9._-]{1,64}")
 _hasher = PasswordHasher()
@@ -124,27 +126,26 @@ def create_token(*, session: Session, name: str, role: str, created_by: int | No
 def principal_for_token(*, session: Session, token: str) -> Principal:
     """The principal of a bearer token; AuthError for an unknown or revoked one.
 
-    The token's ``last_used_at`` is stamped and committed on the way, best-effort: when the database
-    refuses the write (a full disk, a lock held past the busy timeout) the token is only looked up, with
-    a warning in the log, so reads go on working while writes cannot."""
+    The token's ``last_used_at`` is stamped when it is older than STAMP_EVERY, in a transaction of its
+    own and best-effort: a script's every request does not take the database's write lock (one writer
+    at a time on SQLite), and when the database refuses the write (a full disk, a lock held past the
+    busy timeout) the token still works, with a warning in the log, so reads go on while writes cannot."""
     digest = _digest(token)
-    valid = (ApiToken.token_hash == digest, ApiToken.revoked_at.is_(None))
-    try:
-        # one statement finds and stamps the token: a read followed by a write fails at once on SQLite
-        # ("database is locked") when another request wrote in between, as scripts running in parallel do
-        row = session.execute(
-            update(ApiToken).where(*valid).values(last_used_at=utcnow())
-            .returning(ApiToken.name, ApiToken.role).execution_options(synchronize_session=False)
-        ).first()
-        session.commit()
-    except OperationalError as err:
-        session.rollback()
-        row = session.execute(select(ApiToken.name, ApiToken.role).where(*valid)).first()
-        if row is not None:
-            log.warning("token %s: last_used_at not recorded, the database refused the write (%s)",
-                        row.name, str(err.orig).strip().splitlines()[0] if err.orig else type(err).__name__)
+    row = session.execute(select(ApiToken.id, ApiToken.name, ApiToken.role, ApiToken.last_used_at)
+                          .where(ApiToken.token_hash == digest, ApiToken.revoked_at.is_(None))).first()
+    session.commit()  # the read ends: the stamp below must not write on its snapshot (stale on SQLite)
     if row is None:
         raise AuthError("the API token is not valid")
+    now = utcnow()
+    if row.last_used_at is None or now - row.last_used_at >= STAMP_EVERY:
+        try:
+            session.execute(update(ApiToken).where(ApiToken.id == row.id).values(last_used_at=now)
+                            .execution_options(synchronize_session=False))
+            session.commit()
+        except OperationalError as err:
+            session.rollback()
+            log.warning("token %s: last_used_at not recorded, the database refused the write (%s)",
+                        row.name, str(err.orig).strip().splitlines()[0] if err.orig else type(err).__name__)
     return Principal(f"token:{row.name}", row.role, None, via_token=True)
 
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable
+from datetime import timedelta
 from pathlib import Path
 
 import pytest
-from sqlalchemy import select
+from sqlalchemy import event, select
 
 from app.db.models import ApiToken, FlightLog
 from tests.web.api_support import problem, upload
@@ -114,3 +115,29 @@ def test_a_logged_in_browser_uses_the_api_with_its_csrf_token(server: Server, br
     assert answer.status_code == 202, answer.text
     with server.factory() as session:
         assert session.scalar(select(FlightLog.uploader)) == "maintainer1"
+
+
+def test_a_token_is_stamped_once_a_minute_not_on_every_request(server: Server) -> None:
+    token = server.token("viewer")
+    stamps: list[str] = []
+
+    def count(_conn: object, _cursor: object, statement: str, *_args: object) -> None:
+        if statement.lstrip().upper().startswith("UPDATE API_TOKENS"):
+            stamps.append(statement)
+
+    event.listen(server.engine, "before_cursor_execute", count)
+    try:
+        with server.client(token) as client:
+            for _ in range(5):
+                assert client.get("/api/v1/airframes").status_code == 200
+            assert len(stamps) == 1  # a script's reads do not each take the write lock
+            with server.factory() as session:
+                row = session.scalars(select(ApiToken).where(ApiToken.name == "viewer-token")).one()
+                assert row.last_used_at is not None
+                row.last_used_at -= timedelta(minutes=2)
+                session.commit()
+            stamps.clear()  # this test's own update
+            assert client.get("/api/v1/airframes").status_code == 200
+            assert len(stamps) == 1
+    finally:
+        event.remove(server.engine, "before_cursor_execute", count)
