@@ -1,9 +1,9 @@
-"""What scoring a flight needs from its log, whatever the baseline: the hover report, the steady
-segments of one accelerometer stream, and the rotors' summary.
+"""What scoring a flight, or building a baseline from it, needs from its log: the hover report, every
+steady segment of one accelerometer stream, and the rotors' summary.
 
-They are kept when a flight is first analysed, so that a new baseline scores the flight again without
-reading its log. A baseline built on another kind of stream or segment length, or an engine with other
-hover rules, cannot use them: ``fits`` says so and the log is read again.
+They are kept when a flight is first analysed, so that a new baseline is built from them and scores
+the flight again without reading its log. A baseline of another kind of stream or segment length, or
+an engine with other hover rules, cannot use them: ``fits`` says so and the log is read again.
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ from app.analysis import ENGINE_VERSION
 from app.analysis.evidence import MIN_RATE_HZ
 from app.analysis.hover import HoverConfig, HoverReport, HoverWindow, hover_report
 from app.analysis.rotors import RotorSummary, motor_count, summarize
-from app.analysis.segments import AXES, Segments, cut_segments, evenly, segment_length
+from app.analysis.segments import AXES, Segments, cut_segments, segment_length
 from app.errors import AnalysisError
 from app.logs.model import AccelStream, FlightLog
 
-FORMAT = 1  # of the stored bytes; bumped when they change
+FORMAT = 2  # of the stored bytes; bumped when they change
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,6 @@ class Cut:
 
     hover: HoverConfig
     segment_s: float
-    max_segments: int
 
 
 Stream = tuple[str, int]  # an accelerometer stream's source and instance
@@ -48,13 +47,15 @@ class FlightFeatures:
     best: Stream | None  # the one that resolves rotor vibration best
     stream: Stream | None  # the one cut below; None: the log has no accelerometer data
     rate_hz: float | None  # of ``stream``
-    segment_samples: int  # asked for (the baseline's), or the stream's own when there was no baseline
-    segments: Segments | None  # evenly chosen, at most ``cut.max_segments``; None: nothing to cut
+    segment_samples: int  # asked for (the baseline's), or ``own_samples`` when there was no baseline
+    own_samples: int  # the stream's own segment length (``segment_length``): a first baseline flight's
+    segments: Segments | None  # every one of the windows; None: no stream fast enough, or no window
     rotors: RotorSummary | None
     motors: int | None
 
-    def fits(self, source: str, segment_samples: int, cut: Cut) -> bool:
-        """Whether a baseline of this stream kind, segment length and cut scores exactly as from the log."""
+    def fits(self, source: str | None, segment_samples: int, cut: Cut) -> bool:
+        """Whether these are the features the log gives for a baseline of this stream kind (None: the
+        flight's best stream), segment length and cut."""
         same = sorted(s for s in self.streams if s[0] == source)
         wanted = same[0] if same else self.best
         return (cut == self.cut and self.stream == wanted
@@ -83,10 +84,11 @@ def extract(log: FlightLog, cut: Cut, source: str | None = None,
     motors = motor_count(log)
     if stream is None or rate is None or rate < MIN_RATE_HZ or not report.windows:
         return FlightFeatures(log.path, cut, report, streams, best, _key(stream), rate, segment_samples or 0,
-                              None, None, motors)
-    samples = segment_samples or segment_length(stream, cut.segment_s)
-    segs = evenly(cut_segments(stream, report.windows, samples, rate), cut.max_segments)
-    return FlightFeatures(log.path, cut, report, streams, best, _key(stream), rate, samples, segs,
+                              0, None, None, motors)
+    own = segment_length(stream, cut.segment_s)
+    samples = segment_samples or own
+    segs = cut_segments(stream, report.windows, samples, rate)
+    return FlightFeatures(log.path, cut, report, streams, best, _key(stream), rate, samples, own, segs,
                           summarize(log, report.windows, stream), motors)
 
 
@@ -99,7 +101,8 @@ def to_bytes(features: FlightFeatures) -> bytes:
                    "log_s": features.report.log_s},
         "streams": [list(k) for k in features.streams], "best": _listed(features.best),
         "stream": _listed(features.stream), "rate_hz": features.rate_hz,
-        "segment_samples": features.segment_samples, "motors": features.motors,
+        "segment_samples": features.segment_samples, "own_samples": features.own_samples,
+        "motors": features.motors,
         "rotors": None if features.rotors is None else features.rotors.to_dict(),
         "segments": None if features.segments is None else
         {"source": features.segments.source, "instance": features.segments.instance,
@@ -138,11 +141,11 @@ def from_bytes(data: bytes) -> FlightFeatures:
         cut = meta["cut"]
         report = meta["report"]
         return FlightFeatures(
-            meta["file"], Cut(HoverConfig(**cut["hover"]), float(cut["segment_s"]), int(cut["max_segments"])),
+            meta["file"], Cut(HoverConfig(**cut["hover"]), float(cut["segment_s"])),
             HoverReport([HoverWindow(**w) for w in report["windows"]], dict(report["rejected_s"]),
                         float(report["too_short_s"]), float(report["log_s"])),
             tuple(_stream(k) for k in meta["streams"]), _optional(meta["best"]), _optional(meta["stream"]),
-            meta["rate_hz"], int(meta["segment_samples"]), segments,
+            meta["rate_hz"], int(meta["segment_samples"]), int(meta["own_samples"]), segments,
             None if meta["rotors"] is None else RotorSummary.from_dict(meta["rotors"]), meta["motors"])
     except (OSError, EOFError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as err:
         raise AnalysisError(f"the stored features cannot be read ({type(err).__name__})") from None

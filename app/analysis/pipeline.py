@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
@@ -12,9 +13,9 @@ import numpy.typing as npt
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.baseline import AxisBaseline, Range, build_axis, greys, pattern, robust_range
-from app.analysis.evidence import MIN_RATE_HZ, Evidence, unknown_reason
-from app.analysis.features import Cut, FlightFeatures, extract, stream_like
-from app.analysis.hover import HoverConfig, HoverWindow, hover_windows
+from app.analysis.evidence import Evidence, unknown_reason
+from app.analysis.features import Cut, FlightFeatures, extract
+from app.analysis.hover import HoverConfig, HoverWindow
 from app.analysis.prior import BETWEEN_FLIGHT_PRIOR, BETWEEN_FLOOR
 from app.analysis.rotors import (
     RotorSummary,
@@ -22,10 +23,9 @@ from app.analysis.rotors import (
     combine,
     raising_signal,
     second_opinion,
-    summarize,
 )
 from app.analysis.sdp import SdpParams
-from app.analysis.segments import AXES, Segments, cut_segments, segment_length
+from app.analysis.segments import AXES, Segments, evenly
 from app.analysis.verdict import AxisScore, FlightVerdict, flight_verdict
 from app.errors import AnalysisError
 from app.logs.model import FlightLog
@@ -129,28 +129,59 @@ def _sized(cfg: AnalysisConfig, samples: int, group: int) -> AnalysisConfig:
     return replace(cfg, sdp=replace(cfg.sdp, image_px=px))
 
 
+class _Unfit(Exception):
+    """Kept features cut for another stream or segment length than this baseline needs."""
+
+
 def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()) -> Baseline:
     """A baseline from healthy flights; AnalysisError when they hold too little hover."""
+    cut = cut_of(cfg)
+    return _baseline(lambda k, source, samples: extract(logs[k], cut, source, samples or None), len(logs),
+                     cfg)
+
+
+def baseline_from_features(features: list[FlightFeatures],
+                           cfg: AnalysisConfig = AnalysisConfig()) -> Baseline | None:
+    """``build_baseline`` from the flights' kept features, the same to the last bit; None when one of
+    them was cut for another stream or segment length than this baseline needs (read its log)."""
+    cut = cut_of(cfg)
+
+    def kept(k: int, source: str | None, samples: int) -> FlightFeatures:
+        found = features[k]
+        if not found.fits(source, samples or found.own_samples, cut):
+            raise _Unfit
+        return found
+
+    try:
+        return _baseline(kept, len(features), cfg)
+    except _Unfit:
+        return None
+
+
+def _baseline(flight: Callable[[int, str | None, int], FlightFeatures], count: int,
+              cfg: AnalysisConfig) -> Baseline:
+    """The baseline of ``count`` flights, ``flight(k, source, samples)`` giving the k-th one's features
+    for the stream kind and segment length the flights before it chose (None, 0: not chosen yet)."""
     parts: list[Segments] = []
     summaries: list[RotorSummary] = []
     sizes: list[int] = []
+    files: list[str] = []
     source: str | None = None
     samples = 0
-    for log in logs:
-        windows = hover_windows(log, cfg.hover)
-        stream = stream_like(log, source)
-        rate = stream.rate_hz if stream is not None else 0.0  # a median over every sample: once
-        if stream is None or not windows or rate < MIN_RATE_HZ:
+    for k in range(count):
+        features = flight(k, source, samples)
+        files.append(features.file)
+        segs = features.segments
+        if segs is None:
             sizes.append(0)
             continue
-        if not samples:
-            samples = segment_length(stream, cfg.segment_s)
-        segs = cut_segments(stream, windows, samples, rate)
+        samples = samples or features.segment_samples
         sizes.append(len(segs))
         if len(segs):
+            assert features.rotors is not None  # summarised wherever there are segments
             source = source or segs.source
             parts.append(segs)
-            summaries.append(summarize(log, windows, stream))
+            summaries.append(features.rotors)
     if not parts:
         raise AnalysisError("the baseline flights have no hover segment of "
                             f"{cfg.segment_s:g} s (hover windows need {cfg.hover.min_duration_s:g} s)")
@@ -169,12 +200,11 @@ def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()
         axes[axis] = build_axis(data, cfg.sdp, value_range, group_size=group, between_ratio=prior,
                                 between_floor=cfg.between_floor, k_fault=cfg.k_fault, k_suspect=cfg.k_suspect,
                                 flights=[len(p) for p in parts], prior_weight=cfg.prior_weight)
-    return Baseline(tuple(log.path for log in logs), parts[0].source, rate, samples, cfg, axes, tuple(sizes),
-                    combine(summaries))
+    return Baseline(tuple(files), parts[0].source, rate, samples, cfg, axes, tuple(sizes), combine(summaries))
 
 
 def cut_of(cfg: AnalysisConfig) -> Cut:
-    return Cut(cfg.hover, cfg.segment_s, cfg.max_scored_segments)
+    return Cut(cfg.hover, cfg.segment_s)
 
 
 def features_for(log: FlightLog, baseline: Baseline | None) -> FlightFeatures:
@@ -195,11 +225,12 @@ def score_flight(features: FlightFeatures, baseline: Baseline) -> FlightResult:
     cfg = baseline.config
     if not features.fits(baseline.source, baseline.segment_samples, cut_of(cfg)):
         raise ValueError("the features were cut for another baseline")
-    report, rate, segs = features.report, features.rate_hz, features.segments
+    report, rate, every = features.report, features.rate_hz, features.segments
     windows = report.windows
-    if segs is None or rate is None:
+    if every is None or rate is None:
         return FlightResult(features.file, windows, "unknown", unknown_reason(report, rate, None), {}, {},
                             None)
+    segs = evenly(every, cfg.max_scored_segments)
     group = baseline.group_size
     evidence = Evidence(report.steady_s, len(windows), len(segs), baseline.segment_samples / rate, group)
     if not evidence.enough:

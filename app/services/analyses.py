@@ -16,7 +16,6 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.document import second_opinion_dict, suspect_rotor
-from app.analysis.features import FlightFeatures, from_bytes, to_bytes
 from app.analysis.pipeline import Baseline as EngineBaseline
 from app.analysis.pipeline import FlightResult, cut_of, features_for, score_flight
 from app.analysis.render import render_axis_png
@@ -27,8 +26,8 @@ from app.db.models import Airframe, Analysis, AxisResult, Baseline, FlightLog, J
 from app.errors import AnalysisError, LogFormatError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
-from app.services import airframes, jobs
-from app.storage import blob_path, features_path, write_atomically
+from app.services import airframes, jobs, kept_features
+from app.storage import blob_path
 
 log = logging.getLogger(__name__)
 _HINT = re.compile(r"[^\w .-]+")
@@ -103,17 +102,6 @@ def _read(path: Path) -> ParsedLog:
         raise PermanentJobError(str(err)) from None
 
 
-def _kept_features(settings: Settings, log_id: int) -> FlightFeatures | None:
-    """The features kept when the log was first analysed; None when there are none this engine reads."""
-    try:
-        return from_bytes(features_path(settings, log_id).read_bytes())
-    except FileNotFoundError:
-        return None
-    except AnalysisError as err:
-        log.info("log %d: %s; reading the log again", log_id, err)
-        return None
-
-
 def _airframe(factory: sessionmaker[Session], log_id: int,
               flight: ParsedLog | None) -> tuple[int | None, Baseline | None] | None:
     """The log's airframe (found from the flight when it is read for the first time) and its active
@@ -143,7 +131,7 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
         if job is None:
             return False
         log_id, path = job.log_id, blob_path(settings, job.log.sha256)
-    features = _kept_features(settings, log_id)
+    features = kept_features.load(settings, log_id)
     flight = _read(path) if features is None else None
     found = _airframe(factory, log_id, flight)
     if found is None:
@@ -153,7 +141,7 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
     if features is None or (baseline is not None and not features.fits(
             baseline.source, baseline.segment_samples, cut_of(baseline.config))):
         features = features_for(flight or _read(path), baseline)
-        write_atomically(features_path(settings, log_id), to_bytes(features))
+        kept_features.keep(settings, log_id, features)
     result = score_flight(features, baseline) if baseline is not None else None
     images = _images(settings, log_id, result, baseline) if result and baseline and result.axes else {}
     try:

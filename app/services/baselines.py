@@ -1,5 +1,6 @@
-"""Baselines: healthy flights of one airframe, chosen by a maintainer; setting one re-scores the
-airframe's flights in the background, and the previous baseline stays in the history."""
+"""Baselines: healthy flights of one airframe, chosen by a maintainer, built from the features kept
+when each flight was analysed (its log is read only when they are missing or cut otherwise); setting
+one re-scores the airframe's flights in the background, and the previous baseline stays in the history."""
 
 from __future__ import annotations
 
@@ -8,14 +9,16 @@ from sqlalchemy.orm import Session
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.document import baseline_dict
-from app.analysis.pipeline import build_baseline
+from app.analysis.pipeline import Baseline as EngineBaseline
+from app.analysis.pipeline import baseline_from_features, build_baseline
 from app.analysis.stored import baseline_to_dict
 from app.config import Settings
 from app.db.engine import begin_write
 from app.db.models import Airframe, Baseline, BaselineLog, FlightLog, Job
 from app.errors import InputError, LogFormatError, NotFoundError
+from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
-from app.services import audit, jobs
+from app.services import audit, jobs, kept_features
 from app.storage import blob_path
 
 MAX_NOTE_CHARS = 500
@@ -37,6 +40,28 @@ def _flights(session: Session, airframe_id: int, ids: list[int]) -> tuple[Airfra
     return airframe, rows
 
 
+def _from_kept(settings: Settings, rows: list[FlightLog]) -> EngineBaseline | None:
+    """The baseline from the flights' kept features, without reading their logs; None when a flight has
+    none, or none cut as this baseline needs."""
+    kept = [kept_features.load(settings, row.id) for row in rows]
+    found = [k for k in kept if k is not None]
+    return baseline_from_features(found) if len(found) == len(kept) else None
+
+
+def _read(settings: Settings, rows: list[FlightLog]) -> list[ParsedLog]:
+    parsed = []
+    for row in rows:
+        path = blob_path(settings, row.sha256)
+        if not path.exists():
+            raise InputError(f"log {row.id} cannot be a baseline: its file is missing from the data dir "
+                             "(`propwatch check` lists such logs; upload the file again to restore it)")
+        try:
+            parsed.append(read_log(path))
+        except LogFormatError as err:
+            raise InputError(f"log {row.id} cannot be a baseline: {err}") from None
+    return parsed
+
+
 def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_ids: list[int], note: str,
                  actor: str | None) -> Baseline:
     """Make the given flights of an airframe its active baseline and queue every flight of it again.
@@ -49,14 +74,8 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
         raise InputError("a baseline needs at least one flight")
     if len(note) > MAX_NOTE_CHARS:
         raise InputError(f"the note is longer than {MAX_NOTE_CHARS} characters")
-    session.commit()  # the logs are read and the baseline built outside any transaction
-    parsed = []
-    for row in rows:
-        try:
-            parsed.append(read_log(blob_path(settings, row.sha256)))
-        except LogFormatError as err:
-            raise InputError(f"log {row.id} cannot be a baseline: {err}") from None
-    engine = build_baseline(parsed)
+    session.commit()  # the baseline is built outside any transaction
+    engine = _from_kept(settings, rows) or build_baseline(_read(settings, rows))
     described = baseline_dict(engine)
     stats, strength = described["axes"], described["strength"]
     # a fresh, writing transaction, and the flights read again: one may have been deleted, or the

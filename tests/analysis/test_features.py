@@ -1,28 +1,32 @@
-"""A flight's kept features score it exactly as its log does, for a baseline they fit; one they do not
-fit is refused, and stored bytes of another engine or format are not read."""
+"""A flight's kept features score it, and build a baseline, exactly as its log does, for a baseline
+they fit; one they do not fit is refused, and stored bytes of another engine or format are not read."""
 
 from __future__ import annotations
 
 import io
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from app.analysis import ENGINE_VERSION
-from app.analysis.features import from_bytes, to_bytes
+from app.analysis.features import extract, from_bytes, to_bytes
 from app.analysis.hover import HoverConfig
 from app.analysis.pipeline import (
     AnalysisConfig,
     analyze_flight,
+    baseline_from_features,
     build_baseline,
     cut_of,
     features_for,
     score_flight,
 )
+from app.analysis.stored import baseline_to_dict
 from app.errors import AnalysisError
 from app.logs import read_log
+from app.sim.simulator import FlightOptions, simulate_flight
 from tests.conftest import realdata_path
 
 
@@ -54,9 +58,42 @@ def test_features_of_another_cut_do_not_fit_and_are_refused() -> None:
     assert features.stream is not None
     other_kind = [s for s, _ in features.streams if s != features.stream[0]]
     assert all(not features.fits(kind, baseline.segment_samples, cut) for kind in other_kind)
-    other = replace(baseline, config=AnalysisConfig(max_scored_segments=64))
+    other = replace(baseline, config=AnalysisConfig(segment_s=4.0))
     with pytest.raises(ValueError, match="another baseline"):
         score_flight(features, other)
+
+
+def test_a_baseline_from_kept_features_is_the_baseline_from_the_logs() -> None:
+    names = ["propcut/good_prop_hover_1.BIN", "propcut/good_prop_hover_2.BIN",
+             "propcut/good_prop_straight_line_1.BIN"]
+    logs = [read_log(realdata_path(name)) for name in names]
+    kept = [from_bytes(to_bytes(features_for(log, None))) for log in logs]
+    from_logs, from_kept = build_baseline(logs), baseline_from_features(kept)
+    assert from_kept is not None
+    assert baseline_to_dict(from_kept) == baseline_to_dict(from_logs)
+    assert from_kept.flight_segments == from_logs.flight_segments and from_kept.rotors == from_logs.rotors
+
+
+def test_kept_features_hold_every_segment_beyond_the_scoring_cap(tmp_path: Path) -> None:
+    path = tmp_path / "long.bin"
+    simulate_flight(path, FlightOptions(duration_s=330.0, seed=4))
+    log = read_log(path)
+    kept = from_bytes(to_bytes(features_for(log, None)))
+    assert kept.segments is not None and len(kept.segments) > AnalysisConfig().max_scored_segments
+    from_kept = baseline_from_features([kept])
+    assert from_kept is not None and baseline_to_dict(from_kept) == baseline_to_dict(build_baseline([log]))
+    scored = score_flight(kept, from_kept)
+    assert all(axis.segments == AnalysisConfig().max_scored_segments for axis in scored.axes.values())
+
+
+def test_kept_features_cut_for_another_segment_length_give_no_baseline() -> None:
+    logs = [read_log(realdata_path(name)) for name in ("propcut/good_prop_hover_1.BIN",
+                                                       "propcut/good_prop_hover_2.BIN")]
+    own = features_for(logs[0], None)
+    other = extract(logs[1], cut_of(AnalysisConfig()), own.stream[0] if own.stream else None,
+                    own.segment_samples * 2)
+    assert baseline_from_features([own, other]) is None
+    assert baseline_from_features([other, own]) is None  # the first flight's own length decides
 
 
 def test_stored_features_of_another_engine_or_damaged_bytes_are_not_read() -> None:

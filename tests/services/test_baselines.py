@@ -13,6 +13,7 @@ from app.config import Settings
 from app.db.models import Baseline, FlightLog
 from app.errors import NotFoundError
 from app.services import baselines, removal
+from app.storage import features_path
 from app.worker import run_worker
 from tests.conftest import realdata_path
 from tests.services.conftest import GOOD, block_blob, ingest_file, restore_blob
@@ -29,6 +30,8 @@ def test_the_logs_are_read_outside_a_transaction_and_the_flights_checked_again_b
     with factory() as session:
         airframe_id = session.get_one(FlightLog, first).airframe_id
     assert airframe_id is not None
+    for log_id in (first, second):  # without their kept features, the logs themselves are read
+        features_path(settings, log_id).unlink()
     saved = block_blob(settings, factory, second)  # the flights are read in id order: this one last
     outcome: list[BaseException] = []
     request = factory()

@@ -10,11 +10,13 @@ from datetime import timedelta
 from pathlib import Path
 from typing import Any
 
+import pytest
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis import ENGINE_VERSION
 from app.config import Settings
 from app.db.models import FlightLog, Job, utcnow
+from app.errors import InputError
 from app.services import baselines
 from app.sim.simulator import FlightOptions, simulate_flight
 from app.storage import blob_path, features_path
@@ -273,3 +275,26 @@ def test_a_new_baseline_rescores_from_the_kept_features_without_reading_the_logs
     assert (from_log.verdict, from_log.reason) == (from_features.verdict, from_features.reason)
     assert [(a.axis, a.similarity, a.threshold) for a in from_log.axes] == [
         (a.axis, a.similarity, a.threshold) for a in from_features.axes]
+
+
+def test_a_baseline_is_built_from_kept_features_without_reading_the_logs(
+        factory: sessionmaker[Session], settings: Settings) -> None:
+    good = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
+    cut = ingest_file(factory, settings, realdata_path(CUT), airframe="propcut rig")
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    with factory() as session:
+        blobs = [blob_path(settings, session.get_one(FlightLog, i).sha256) for i in (good, cut)]
+        airframe_id = session.get_one(FlightLog, good).airframe_id
+        assert airframe_id is not None
+    for blob in blobs:  # neither log can be read: only their kept features can make the baseline
+        blob.rename(blob.with_name(blob.name + ".hidden"))
+    with factory() as session:
+        stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
+                                        log_ids=[good], note="", actor="tests")
+        assert stored.details["strength"]["flights"] == 1
+    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    assert analyses_of(factory, cut)[-1].verdict in {"suspect", "fault"}
+    features_path(settings, good).unlink()
+    with factory() as session, pytest.raises(InputError, match="file is missing"):  # no features, no file
+        baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
+                               note="", actor="tests")
