@@ -1,11 +1,12 @@
-"""Re-scoring an airframe after a new baseline: from the features kept at first analysis, and from the
-logs (features removed), through the real worker on a SQLite file.
+"""Setting a baseline and re-scoring an airframe after it: from the features kept at first analysis, and
+from the logs (features removed), through the real services and worker on a SQLite file.
 
     python bench/rescore.py [--flights N] [--duration S] [--runs R]
 
 Simulates N flights of one airframe (400 Hz IMU), uploads them through ingest, analyses them once (which
-keeps their features), then sets a baseline R times each way and times one worker re-scoring every
-flight. Prints a Markdown table: median seconds per flight, and the kept features' size.
+keeps their features), then sets a baseline of three healthy ones R times each way, interleaved, and
+times setting it and one worker re-scoring every flight. Prints Markdown: medians, and the kept
+features' size.
 """
 
 from __future__ import annotations
@@ -30,16 +31,18 @@ from app.worker import run_worker
 
 
 def _rescore(settings: Settings, factory: sessionmaker[Session], airframe_id: int, base: list[int],
-             drop: bool) -> float:
+             drop: bool) -> tuple[float, float]:
+    """Seconds to set the baseline, and per flight to re-score the airframe after it."""
     if drop:
         for path in settings.features_dir.glob("*.npz"):
             path.unlink()
+    started = time.perf_counter()
     with factory() as session:
         baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=base,
                                note="", actor="bench")
-    started = time.perf_counter()
+    built = time.perf_counter()
     done = run_worker(settings, idle_exit=True, factory=factory)
-    return (time.perf_counter() - started) / done
+    return built - started, (time.perf_counter() - built) / done
 
 
 def main() -> None:
@@ -69,7 +72,7 @@ def main() -> None:
             logs = list(session.scalars(select(FlightLog).order_by(FlightLog.id)))
             airframe_id = logs[0].airframe_id
             assert airframe_id is not None
-            base = [logs[0].id]
+            base = [logs[0].id, logs[2].id, logs[4].id]  # three healthy flights
         kept = [p.stat().st_size for p in settings.features_dir.glob("*.npz")]
         features_s, logs_s = [], []
         for _ in range(args.runs):  # interleaved, so both ways see the same machine state
@@ -80,10 +83,11 @@ def main() -> None:
           f"{statistics.median(sizes) / 1e6:.1f} MB, kept features {statistics.median(kept) / 1e6:.2f} MB "
           f"(medians); one worker, SQLite; median of {args.runs} runs")
     print()
-    print("| re-scoring a flight after a new baseline | seconds per flight |")
-    print("|---|---:|")
-    print(f"| from the kept features | {statistics.median(features_s):.3f} |")
-    print(f"| from the log (features removed) | {statistics.median(logs_s):.3f} |")
+    print("| from | setting a baseline of 3 flights, s | re-scoring, s per flight |")
+    print("|---|---:|---:|")
+    for label, runs in (("the kept features", features_s), ("the logs (features removed)", logs_s)):
+        print(f"| {label} | {statistics.median(r[0] for r in runs):.3f} | "
+              f"{statistics.median(r[1] for r in runs):.3f} |")
 
 
 if __name__ == "__main__":
