@@ -185,7 +185,8 @@ def _vibration(ms: MessageSet, b: _Builder) -> list[Series]:
         return [found] if found else []
     imus = vibe.ints("IMU")
     out = []
-    for inst in np.unique(imus if imus is not None else []).tolist():
+    # sorted(set()): np.unique would import numpy.ma, a fifth of a small log's reading time
+    for inst in sorted(set(imus.tolist() if imus is not None else [])):
         s = b.series(["VIBE"], ["VibeX", "VibeY", "VibeZ", "Clip"], "m/s/s", where=("IMU", inst))
         if s is not None:
             out.append(Series(f"VIBE[{inst}]", s.t_s, s.values, s.unit, s.columns))

@@ -183,8 +183,10 @@ def history(*, session: Session, airframe_id: int, before: str | None = None,
 
 
 def counts(*, session: Session) -> dict[str, int]:
-    """Jobs per status, for the fleet page's header and /healthz-like checks."""
-    rows = session.execute(select(Job.status, func.count()).group_by(Job.status))
+    """Queued and running jobs, for the fleet page's header: read from the claim index, never counting
+    the done ones (every analysis and re-score leaves one)."""
+    rows = session.execute(select(Job.status, func.count()).where(Job.status.in_(("queued", "running")))
+                           .group_by(Job.status))
     return dict(rows.all())  # rows are tuples; Result.tuples() is deprecated in SQLAlchemy 2.1
 
 

@@ -135,3 +135,15 @@ def test_the_fleet_page_lists_the_newest_logs_without_an_airframe_and_counts_the
     assert shown.total == history.UNASSIGNED_SHOWN + 7
     assert [e.log.original_name for e in shown.newest] == [
         f"{n}.bin" for n in reversed(range(7, history.UNASSIGNED_SHOWN + 7))]
+
+
+def test_the_queue_header_counts_waiting_and_running_jobs_only(factory: sessionmaker[Session]) -> None:
+    with factory() as session:
+        for n, status in enumerate(["queued", "queued", "running", "done", "done", "failed"]):
+            log = FlightLog(sha256=f"{n:064d}", original_name=f"{n}.bin", size_bytes=1,
+                            format="dataflash-bin")
+            session.add(log)
+            session.flush()
+            session.add(Job(kind="analyze", log_id=log.id, status=status))
+        session.commit()
+        assert history.counts(session=session) == {"queued": 2, "running": 1}
