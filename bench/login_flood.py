@@ -22,20 +22,9 @@ import time
 from pathlib import Path
 
 import httpx
+from served import wait_healthy
 
 CSRF = re.compile(r'name="csrf_token" value="([^"]+)"')
-
-
-def _wait_healthy(url: str) -> None:
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{url}/healthz", timeout=2).status_code == 200:
-                return
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise SystemExit("the server did not start")
 
 
 def _latencies(url: str, path: str, until: float, every_s: float = 0.1) -> list[float]:
@@ -85,7 +74,7 @@ def main() -> None:
         serve = subprocess.Popen([*cli, "serve", "--port", str(args.port), "--workers", "0"], env=env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
-            _wait_healthy(url)
+            wait_healthy(url)
             quiet = {p: _latencies(url, p, time.monotonic() + 3) for p in ("/healthz", "/login")}
             until = time.monotonic() + args.seconds
             answers: list[int] = []

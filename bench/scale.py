@@ -28,6 +28,7 @@ from datetime import timedelta
 from pathlib import Path
 
 import httpx
+from served import wait_healthy
 from sqlalchemy import func, insert, select
 
 from app.db.engine import make_engine, session_factory
@@ -75,18 +76,6 @@ def seed(url: str, flights: int, airframes: int) -> tuple[list[int], list[int]]:
             conn.exec_driver_sql("VACUUM ANALYZE")  # as autovacuum would after a bulk load
     engine.dispose()
     return frame_ids, sample
-
-
-def _wait_healthy(url: str) -> None:
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{url}/healthz", timeout=2).status_code == 200:
-                return
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise SystemExit("the server did not start")
 
 
 class Endpoints:
@@ -161,7 +150,7 @@ def main() -> None:
         url = f"http://127.0.0.1:{args.port}"
         endpoints = Endpoints(frame_ids, log_ids)
         try:
-            _wait_healthy(url)
+            wait_healthy(url)
             quiet = _quiet(url, viewer, endpoints, args.quiet_requests)
             base_airframe = _baseline(url, maintainer, tmp)
             load, uploads, analysed = _load(url, viewer, maintainer, endpoints, pool, base_airframe, args,

@@ -20,22 +20,11 @@ import time
 from pathlib import Path
 
 import httpx
+from served import wait_healthy
 
 from app.sim.simulator import FlightOptions, simulate_flight
 
 POLL_S = 0.01
-
-
-def _wait_healthy(url: str) -> None:
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{url}/healthz", timeout=2).status_code == 200:
-                return
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise SystemExit("the server did not start")
 
 
 def _upload(client: httpx.Client, path: Path) -> int:
@@ -78,7 +67,7 @@ def main() -> None:
         serve = subprocess.Popen([*cli, "serve", "--port", str(args.port), "--workers", "1"], env=env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
-            _wait_healthy(url)
+            wait_healthy(url)
             auth = {"Authorization": f"Bearer {token}"}
             with httpx.Client(base_url=url, timeout=60, headers=auth) as client:
                 base_id = _upload(client, base)

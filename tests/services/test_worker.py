@@ -224,14 +224,22 @@ def test_a_baseline_of_another_engine_fails_its_jobs_at_once_with_what_to_do(
     assert len(analyses_of(factory, later)) == 0 and not list(settings.images_dir.glob("*/*.png"))
 
 
-def test_a_flight_uploaded_during_a_rescore_is_analysed_before_the_rescored_ones(
-        factory: sessionmaker[Session], settings: Settings) -> None:
+def _analysed_pair(factory: sessionmaker[Session], settings: Settings) -> tuple[int, int, int]:
+    """A healthy and a cut flight of one airframe, analysed once without a baseline: their ids and the
+    airframe's."""
     good = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
     cut = ingest_file(factory, settings, realdata_path(CUT), airframe="propcut rig")
     assert run_worker(settings, idle_exit=True, factory=factory) == 2
     with factory() as session:
         airframe_id = session.get_one(FlightLog, good).airframe_id
-        assert airframe_id is not None
+    assert airframe_id is not None
+    return good, cut, airframe_id
+
+
+def test_a_flight_uploaded_during_a_rescore_is_analysed_before_the_rescored_ones(
+        factory: sessionmaker[Session], settings: Settings) -> None:
+    good, cut, airframe_id = _analysed_pair(factory, settings)
+    with factory() as session:
         baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
                                note="", actor="tests")
     new = ingest_file(factory, settings, realdata_path("propcut/10_mm_cut_hover_1.BIN"),
@@ -244,14 +252,10 @@ def test_a_flight_uploaded_during_a_rescore_is_analysed_before_the_rescored_ones
 
 def test_a_new_baseline_rescores_from_the_kept_features_without_reading_the_logs(
         factory: sessionmaker[Session], settings: Settings) -> None:
-    good = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
-    cut = ingest_file(factory, settings, realdata_path(CUT), airframe="propcut rig")
-    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    good, cut, airframe_id = _analysed_pair(factory, settings)
     kept = {log_id: features_path(settings, log_id) for log_id in (good, cut)}
     assert all(path.is_file() for path in kept.values())
     with factory() as session:
-        airframe_id = session.get_one(FlightLog, cut).airframe_id
-        assert airframe_id is not None
         baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
                                note="", actor="tests")
         blob = blob_path(settings, session.get_one(FlightLog, cut).sha256)
@@ -279,13 +283,9 @@ def test_a_new_baseline_rescores_from_the_kept_features_without_reading_the_logs
 
 def test_a_baseline_is_built_from_kept_features_without_reading_the_logs(
         factory: sessionmaker[Session], settings: Settings) -> None:
-    good = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
-    cut = ingest_file(factory, settings, realdata_path(CUT), airframe="propcut rig")
-    assert run_worker(settings, idle_exit=True, factory=factory) == 2
+    good, cut, airframe_id = _analysed_pair(factory, settings)
     with factory() as session:
         blobs = [blob_path(settings, session.get_one(FlightLog, i).sha256) for i in (good, cut)]
-        airframe_id = session.get_one(FlightLog, good).airframe_id
-        assert airframe_id is not None
     for blob in blobs:  # neither log can be read: only their kept features can make the baseline
         blob.rename(blob.with_name(blob.name + ".hidden"))
     with factory() as session:
