@@ -21,6 +21,8 @@ from app.db.migrate import upgrade
 from app.db.models import Analysis, FlightLog, Job
 from app.services.ingest import ingest_upload
 from app.storage import blob_path
+from app.worker import run_worker
+from tests.conftest import realdata_path
 from tests.db.conftest import empty_engine  # noqa: F401 - the engine fixture over sqlite and postgresql
 
 GOOD = "propcut/good_prop_hover_2.BIN"
@@ -74,6 +76,18 @@ def ingest_file(factory: sessionmaker[Session], settings: Settings, path: Path,
     with factory() as session:
         return ingest_upload(session=session, settings=settings, chunks=[path.read_bytes()],
                              filename=path.name, airframe_name=airframe, uploader="tests").log.id
+
+
+def analysed_flights(factory: sessionmaker[Session], settings: Settings,
+                     *names: str) -> tuple[list[int], int]:
+    """Real logs of one airframe uploaded and analysed once, without a baseline: their ids and the
+    airframe's."""
+    ids = [ingest_file(factory, settings, realdata_path(name), airframe="propcut rig") for name in names]
+    assert run_worker(settings, idle_exit=True, factory=factory) == len(ids)
+    with factory() as session:
+        airframe_id = session.get_one(FlightLog, ids[0]).airframe_id
+    assert airframe_id is not None
+    return ids, airframe_id
 
 
 def ingest_bytes(factory: sessionmaker[Session], settings: Settings, data: bytes, name: str) -> int:

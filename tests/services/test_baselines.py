@@ -10,13 +10,11 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
-from app.db.models import Baseline, FlightLog
+from app.db.models import Baseline
 from app.errors import NotFoundError
 from app.services import baselines, removal
 from app.storage import features_path
-from app.worker import run_worker
-from tests.conftest import realdata_path
-from tests.services.conftest import GOOD, block_blob, ingest_file, restore_blob
+from tests.services.conftest import GOOD, analysed_flights, block_blob, restore_blob
 
 GOOD_2 = "propcut/good_prop_hover_1.BIN"
 
@@ -24,12 +22,7 @@ GOOD_2 = "propcut/good_prop_hover_1.BIN"
 @pytest.mark.realdata
 def test_the_logs_are_read_outside_a_transaction_and_the_flights_checked_again_before_the_write(
         factory: sessionmaker[Session], settings: Settings) -> None:
-    first = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
-    second = ingest_file(factory, settings, realdata_path(GOOD_2), airframe="propcut rig")
-    assert run_worker(settings, idle_exit=True, factory=factory) == 2
-    with factory() as session:
-        airframe_id = session.get_one(FlightLog, first).airframe_id
-    assert airframe_id is not None
+    (first, second), airframe_id = analysed_flights(factory, settings, GOOD, GOOD_2)
     for log_id in (first, second):  # without their kept features, the logs themselves are read
         features_path(settings, log_id).unlink()
     saved = block_blob(settings, factory, second)  # the flights are read in id order: this one last

@@ -25,6 +25,7 @@ from tests.conftest import PROPCUT_BINARIES, realdata_path
 from tests.services.conftest import (
     CUT,
     GOOD,
+    analysed_flights,
     analyses_of,
     block_blob,
     feed_pipe,
@@ -224,21 +225,9 @@ def test_a_baseline_of_another_engine_fails_its_jobs_at_once_with_what_to_do(
     assert len(analyses_of(factory, later)) == 0 and not list(settings.images_dir.glob("*/*.png"))
 
 
-def _analysed_pair(factory: sessionmaker[Session], settings: Settings) -> tuple[int, int, int]:
-    """A healthy and a cut flight of one airframe, analysed once without a baseline: their ids and the
-    airframe's."""
-    good = ingest_file(factory, settings, realdata_path(GOOD), airframe="propcut rig")
-    cut = ingest_file(factory, settings, realdata_path(CUT), airframe="propcut rig")
-    assert run_worker(settings, idle_exit=True, factory=factory) == 2
-    with factory() as session:
-        airframe_id = session.get_one(FlightLog, good).airframe_id
-    assert airframe_id is not None
-    return good, cut, airframe_id
-
-
 def test_a_flight_uploaded_during_a_rescore_is_analysed_before_the_rescored_ones(
         factory: sessionmaker[Session], settings: Settings) -> None:
-    good, cut, airframe_id = _analysed_pair(factory, settings)
+    (good, cut), airframe_id = analysed_flights(factory, settings, GOOD, CUT)
     with factory() as session:
         baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
                                note="", actor="tests")
@@ -252,7 +241,7 @@ def test_a_flight_uploaded_during_a_rescore_is_analysed_before_the_rescored_ones
 
 def test_a_new_baseline_rescores_from_the_kept_features_without_reading_the_logs(
         factory: sessionmaker[Session], settings: Settings) -> None:
-    good, cut, airframe_id = _analysed_pair(factory, settings)
+    (good, cut), airframe_id = analysed_flights(factory, settings, GOOD, CUT)
     kept = {log_id: features_path(settings, log_id) for log_id in (good, cut)}
     assert all(path.is_file() for path in kept.values())
     with factory() as session:
@@ -283,7 +272,7 @@ def test_a_new_baseline_rescores_from_the_kept_features_without_reading_the_logs
 
 def test_a_baseline_is_built_from_kept_features_without_reading_the_logs(
         factory: sessionmaker[Session], settings: Settings) -> None:
-    good, cut, airframe_id = _analysed_pair(factory, settings)
+    (good, cut), airframe_id = analysed_flights(factory, settings, GOOD, CUT)
     with factory() as session:
         blobs = [blob_path(settings, session.get_one(FlightLog, i).sha256) for i in (good, cut)]
     for blob in blobs:  # neither log can be read: only their kept features can make the baseline
