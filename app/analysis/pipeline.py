@@ -217,10 +217,10 @@ def features_for(log: FlightLog, baseline: Baseline | None) -> FlightFeatures:
 def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
     """Score the flight's hover segments, from all its steady stretches together, against the baseline,
     per axis, then the flight."""
-    return score_flight(features_for(log, baseline), baseline)
+    return score_features(features_for(log, baseline), baseline)
 
 
-def score_flight(features: FlightFeatures, baseline: Baseline) -> FlightResult:
+def score_features(features: FlightFeatures, baseline: Baseline) -> FlightResult:
     """``analyze_flight`` from a flight's features; ValueError when they do not fit the baseline."""
     cfg = baseline.config
     if not features.fits(baseline.source, baseline.segment_samples, cut_of(cfg)):

@@ -17,7 +17,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.analysis import ENGINE_VERSION
 from app.analysis.document import second_opinion_dict, suspect_rotor
 from app.analysis.pipeline import Baseline as EngineBaseline
-from app.analysis.pipeline import FlightResult, cut_of, features_for, score_flight
+from app.analysis.pipeline import FlightResult, cut_of, features_for, score_features
 from app.analysis.render import render_axis_png
 from app.analysis.stored import baseline_from_dict
 from app.config import Settings
@@ -142,7 +142,7 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
             baseline.source, baseline.segment_samples, cut_of(baseline.config))):
         features = features_for(flight or _read(path), baseline)
         kept_features.keep(settings, log_id, features)
-    result = score_flight(features, baseline) if baseline is not None else None
+    result = score_features(features, baseline) if baseline is not None else None
     images = _images(settings, log_id, result, baseline) if result and baseline and result.axes else {}
     try:
         analysis = _analysis_row(log_id, stored, baseline, result, airframe_id, images)

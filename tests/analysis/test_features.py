@@ -21,7 +21,7 @@ from app.analysis.pipeline import (
     build_baseline,
     cut_of,
     features_for,
-    score_flight,
+    score_features,
 )
 from app.analysis.stored import baseline_to_dict
 from app.errors import AnalysisError
@@ -37,7 +37,7 @@ def test_features_kept_before_any_baseline_score_as_the_log_does(flight: str) ->
     log = read_log(realdata_path(flight))
     kept = from_bytes(to_bytes(features_for(log, None)))  # as the first analysis stores them
     assert kept.fits(baseline.source, baseline.segment_samples, cut_of(baseline.config))
-    direct, stored = analyze_flight(log, baseline), score_flight(kept, baseline)
+    direct, stored = analyze_flight(log, baseline), score_features(kept, baseline)
     assert (stored.verdict, stored.reason, stored.stream, stored.windows) == (
         direct.verdict, direct.reason, direct.stream, direct.windows)
     assert stored.axes == direct.axes and stored.evidence == direct.evidence
@@ -60,7 +60,7 @@ def test_features_of_another_cut_do_not_fit_and_are_refused() -> None:
     assert all(not features.fits(kind, baseline.segment_samples, cut) for kind in other_kind)
     other = replace(baseline, config=AnalysisConfig(segment_s=4.0))
     with pytest.raises(ValueError, match="another baseline"):
-        score_flight(features, other)
+        score_features(features, other)
 
 
 def test_a_baseline_from_kept_features_is_the_baseline_from_the_logs() -> None:
@@ -82,7 +82,7 @@ def test_kept_features_hold_every_segment_beyond_the_scoring_cap(tmp_path: Path)
     assert kept.segments is not None and len(kept.segments) > AnalysisConfig().max_scored_segments
     from_kept = baseline_from_features([kept])
     assert from_kept is not None and baseline_to_dict(from_kept) == baseline_to_dict(build_baseline([log]))
-    scored = score_flight(kept, from_kept)
+    scored = score_features(kept, from_kept)
     assert all(axis.segments == AnalysisConfig().max_scored_segments for axis in scored.axes.values())
 
 
