@@ -144,11 +144,13 @@ def _stop_with_parent(parent: int, stop: threading.Event) -> None:
 @service_command
 def _worker(args: argparse.Namespace) -> int:
     from app.db.engine import session_factory
+    from app.store import open_store
     from app.worker import GRACE_S, run_worker, stop_on_signals
 
     settings = load_settings()
     engine = open_engine(settings)
     require_schema(engine)
+    open_store(settings).check()  # a store it cannot reach: one clear line now, not failed jobs later
     _log_to_stderr()
     stop = threading.Event()
     stop_on_signals(stop)
@@ -255,6 +257,7 @@ def _serve(args: argparse.Namespace) -> int:
     from app.db.migrate import upgrade
     from app.services.demo import seed_demo
     from app.storage import sweep_tmp
+    from app.store import open_store
     from app.web.app import create_app
     from app.web.protocol import bounded_headers
 
@@ -266,6 +269,7 @@ def _serve(args: argparse.Namespace) -> int:
     _log_to_stderr()
     engine = open_engine(settings)
     upgrade(engine)
+    open_store(settings).check()
     if swept := sweep_tmp(settings):
         logging.getLogger("app.serve").info("removed %d unfinished upload(s) from %s", swept,
                                             settings.tmp_dir)

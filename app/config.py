@@ -1,7 +1,9 @@
 """Settings of the service, from the environment (prefix ``PROPWATCH_``) with safe defaults.
 
 Everything the service keeps lives under one data dir: ``blobs/<sha256>`` (the uploaded logs),
-``images/`` (PNG snowflakes), ``tmp/`` (uploads in flight) and, by default, the SQLite database.
+``images/`` (PNG snowflakes), ``features/`` (scoring features), ``tmp/`` (uploads in flight) and, by
+default, the SQLite database. With ``store_url`` the logs, pictures and features live in an
+S3-compatible object store instead (app.store), and web servers and workers need share no disk.
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import secrets
 from functools import cached_property
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -16,11 +19,23 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 MIN_SECRET_CHARS = 32
 
 
+def parse_store_url(url: str) -> tuple[str, str]:
+    """``s3://bucket/some/prefix`` as (bucket, "some/prefix/"); ValueError for anything else."""
+    parts = urlsplit(url)
+    if parts.scheme != "s3" or not parts.netloc:
+        raise ValueError(f"PROPWATCH_STORE_URL must look like s3://bucket or s3://bucket/prefix, not {url!r}")
+    prefix = parts.path.strip("/")
+    return parts.netloc, f"{prefix}/" if prefix else ""
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="PROPWATCH_", frozen=True)
 
     data_dir: Path = Path("data")
     database_url: str | None = None  # default: SQLite in the data dir
+    store_url: str | None = None  # s3://bucket[/prefix]; default: files in the data dir
+    s3_endpoint_url: str | None = None  # an S3-compatible server other than AWS, e.g. http://minio:9000
+    s3_region: str = "us-east-1"
     secret_key: str | None = None  # signs session cookies; required outside demo mode
     demo: bool = False
     max_upload_bytes: int = Field(default=512 * 1024 * 1024, gt=0)
@@ -42,6 +57,12 @@ class Settings(BaseSettings):
     tmp_sweep_s: float = Field(default=600.0, gt=0)  # how often serve clears tmp/ of what died processes left
     secure_cookies: bool = False  # session cookies always Secure; else only on requests that came by HTTPS
     forwarded_allow_ips: str = "127.0.0.1"  # proxies whose X-Forwarded-Proto/-For uvicorn trusts ("*": any)
+
+    @model_validator(mode="after")
+    def _store_url_is_s3(self) -> Settings:
+        if self.store_url is not None:
+            parse_store_url(self.store_url)
+        return self
 
     @model_validator(mode="after")
     def _secret_is_safe(self) -> Settings:

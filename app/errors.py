@@ -11,6 +11,7 @@
      +-- AuthError           no valid credentials (HTTP 401)
      +-- ForbiddenError      valid credentials, but the role may not do this (HTTP 403)
      +-- DiskFullError       the data dir's disk has no room for the file (HTTP 507)
+     +-- StoreUnavailableError the object store (S3) cannot be reached or refuses us (HTTP 503)
 
 Every error carries a one-line, human-readable reason; callers show ``str(err)`` as is.
 ``app.web.errors`` is the one place that maps them to HTTP statuses.
@@ -64,3 +65,7 @@ class DiskFullError(PropwatchError):
 
     def __init__(self) -> None:
         super().__init__(self.MESSAGE)
+
+
+class StoreUnavailableError(PropwatchError):
+    """The object store that keeps the logs and pictures cannot be reached, or refuses our credentials."""

@@ -1,11 +1,11 @@
-"""Files under the data dir: uploads streamed to ``tmp/`` while hashed, then kept as ``blobs/<sha256>``;
-PNGs under ``images/``; each log's scoring features as ``features/<log id>.npz`` (a cache: the log can
-always give them again). The database only holds their names."""
+"""Uploads streamed to the local ``tmp/`` while hashed, before they are kept in the store (app.store)
+under their digest; file names made harmless. The database only holds the names."""
 
 from __future__ import annotations
 
 import errno
 import hashlib
+import logging
 import os
 import re
 import tempfile
@@ -16,11 +16,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.config import Settings
-from app.errors import DiskFullError, InputError, UploadTooLargeError
+from app.errors import DiskFullError, InputError, StoreUnavailableError, UploadTooLargeError
+from app.store import open_store
 
 CHUNK_BYTES = 1024 * 1024
+log = logging.getLogger(__name__)
 _UNSAFE = re.compile(r"[^A-Za-z0-9._ ()+-]+")
-SHA256_HEX = re.compile(r"[0-9a-f]{64}")
 
 
 @dataclass(frozen=True)
@@ -33,8 +34,7 @@ class StagedUpload:
 
 
 def ensure_dirs(settings: Settings) -> None:
-    for folder in (settings.blobs_dir, settings.images_dir, settings.tmp_dir):
-        folder.mkdir(parents=True, exist_ok=True)
+    settings.tmp_dir.mkdir(parents=True, exist_ok=True)
 
 
 def stage_upload(chunks: Iterable[bytes], settings: Settings) -> StagedUpload:
@@ -66,39 +66,6 @@ def stage_upload(chunks: Iterable[bytes], settings: Settings) -> StagedUpload:
     return StagedUpload(path, digest.hexdigest(), size)
 
 
-def blob_path(settings: Settings, sha256: str) -> Path:
-    if not SHA256_HEX.fullmatch(sha256):
-        raise InputError("not a sha256 digest")
-    return settings.blobs_dir / sha256
-
-
-def features_path(settings: Settings, log_id: int) -> Path:
-    return settings.features_dir / f"{log_id}.npz"
-
-
-def write_atomically(path: Path, data: bytes) -> None:
-    """Readers see the old file or the new one, never half of one (two workers may write the same)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as out:
-            out.write(data)
-        os.replace(name, path)
-    except BaseException:
-        Path(name).unlink(missing_ok=True)
-        raise
-
-
-def keep_upload(staged: StagedUpload, settings: Settings) -> Path:
-    """Move a staged upload to its blob; the same bytes already kept are simply reused."""
-    target = blob_path(settings, staged.sha256)
-    if target.exists():
-        staged.path.unlink(missing_ok=True)
-    else:
-        os.replace(staged.path, target)
-    return target
-
-
 def safe_filename(name: str | None, fallback: str = "upload.bin") -> str:
     """The last path component of a client's file name, reduced to harmless characters."""
     text = unicodedata.normalize("NFKC", name or "")
@@ -108,21 +75,20 @@ def safe_filename(name: str | None, fallback: str = "upload.bin") -> str:
 
 
 def sweep_tmp(settings: Settings, older_than_s: float = 3600.0) -> int:
-    """Remove uploads, and files of deleted logs, left in ``tmp/`` by a process that died halfway;
-    returns how many went.
-
-    Only files older than ``older_than_s``: a running server may be writing the newer uploads (their
-    mtime), or deleting the newer files' logs (a moved file keeps its mtime: their ctime).
-    """
-    if not settings.tmp_dir.is_dir():
-        return 0
-    cutoff = time.time() - older_than_s
+    """Remove uploads and fetched copies left in the local ``tmp/``, and files of deleted logs left in
+    the store's ``tmp/``, by a process that died halfway; returns how many went. Only files older than
+    ``older_than_s``: a running server may be writing or deleting the newer ones."""
     removed = 0
-    aged = [(p, "st_mtime") for p in settings.tmp_dir.glob("upload-*")]
-    aged += [(p, "st_ctime") for p in settings.tmp_dir.glob("deleted-*")]
-    for path, clock in aged:
+    try:
+        removed += open_store(settings).sweep("tmp/deleted-", older_than_s)
+    except StoreUnavailableError as err:
+        log.warning("%s; its leftovers are removed next time", err)
+    if not settings.tmp_dir.is_dir():
+        return removed
+    cutoff = time.time() - older_than_s
+    for path in [*settings.tmp_dir.glob("upload-*"), *settings.tmp_dir.glob("fetch-*")]:
         try:
-            if path.is_file() and getattr(path.stat(), clock) < cutoff:
+            if path.is_file() and path.stat().st_mtime < cutoff:
                 path.unlink()
                 removed += 1
         except FileNotFoundError:

@@ -50,6 +50,8 @@ def user_error(err: Exception) -> str:
     """The text users see for a failed attempt; details beyond it go to the worker's log."""
     if isinstance(err, PropwatchError | analyses.PermanentJobError):
         return str(err)
+    if isinstance(err, FileNotFoundError) and err.filename is None:  # ours: the text names the store
+        return str(err.strerror)
     if isinstance(err, OSError):
         return f"cannot use the data dir: {err.strerror or err}"
     return f"internal error ({type(err).__name__}); the worker's log has the details"

@@ -19,9 +19,10 @@ from app.config import Settings
 from app.db.engine import make_engine, session_factory
 from app.db.models import FlightLog
 from app.services.ingest import ingest_upload
-from app.storage import blob_path
+from app.store import blob_key, open_store
 from tests.conftest import realdata_path
 from tests.pg import fresh_postgres_url
+from tests.s3 import new_bucket
 
 LOG = "propcut/good_prop_hover_1.BIN"
 
@@ -96,7 +97,8 @@ def test_a_backup_taken_during_uploads_restores_every_log_committed_before_it(
         assert before <= set(rows) and len(rows) == manifest["logs"]
         for log_id in before:
             sha = rows[log_id]
-            assert blob_path(restored, sha).read_bytes() == blob_path(live, sha).read_bytes()
+            key = blob_key(sha)
+            assert (restored.data_dir / key).read_bytes() == (live.data_dir / key).read_bytes()
 
 
 def test_check_names_rows_without_files_and_files_without_rows(
@@ -111,9 +113,10 @@ def test_check_names_rows_without_files_and_files_without_rows(
     with session_factory(engine)() as session:
         sha = session.get_one(FlightLog, lost).sha256
     engine.dispose()
-    blob_path(settings, sha).unlink()
+    (settings.data_dir / blob_key(sha)).unlink()
     (settings.blobs_dir / ("0" * 64)).write_bytes(b"stray")
     (settings.images_dir / "999").mkdir(parents=True)
+    (settings.images_dir / "999" / "a1_z.png").write_bytes(b"a deleted log's picture")
     settings.features_dir.mkdir(parents=True, exist_ok=True)
     (settings.features_dir / "999.npz").write_bytes(b"stray")
     capsys.readouterr()
@@ -146,3 +149,35 @@ def test_restore_and_backup_refuse_what_would_lose_data(
         _use(monkeypatch, tmp_path / "pg-data", url)
         assert main(["restore", str(tmp_path / "backup")]) == 1
     assert "restore it into the same kind" in capsys.readouterr().err
+
+
+def test_an_installation_on_an_s3_store_backs_up_and_restores_into_another_bucket(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, s3_endpoint: str, s3_credentials: object,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    log = Path(realdata_path(LOG)).read_bytes()
+    _use(monkeypatch, tmp_path / "a", f"sqlite:///{tmp_path / 'a.db'}")
+    for name, value in (("STORE_URL", f"s3://{new_bucket(s3_endpoint)}/a"), ("S3_ENDPOINT_URL", s3_endpoint)):
+        monkeypatch.setenv(f"PROPWATCH_{name}", value)
+    live = Settings()
+    assert main(["migrate"]) == 0
+    ids = [_ingest(live, log[: 400_000 + n]) for n in range(2)]
+    open_store(live).put_bytes(f"images/{ids[0]}/abc_z.png", b"png")
+    assert main(["backup", str(tmp_path / "backup")]) == 0
+    assert sorted(p.name for p in (tmp_path / "backup" / "blobs").iterdir()) == sorted(bucket_shas(live))
+    assert (tmp_path / "backup" / "images" / str(ids[0]) / "abc_z.png").read_bytes() == b"png"
+
+    target_bucket = new_bucket(s3_endpoint)
+    monkeypatch.setenv("PROPWATCH_DATABASE_URL", f"sqlite:///{tmp_path / 'b.db'}")
+    monkeypatch.setenv("PROPWATCH_STORE_URL", f"s3://{target_bucket}")
+    assert main(["restore", str(tmp_path / "backup")]) == 0
+    capsys.readouterr()
+    assert main(["check"]) == 0, capsys.readouterr().out
+    restored = Settings()
+    assert sorted(bucket_shas(restored)) == sorted(bucket_shas(live))
+    assert open_store(restored).get_bytes(f"images/{ids[0]}/abc_z.png") == b"png"
+    open_store(restored).delete(blob_key(next(iter(bucket_shas(restored)))))
+    assert main(["check"]) == 1
+
+
+def bucket_shas(settings: Settings) -> list[str]:
+    return [key.removeprefix("blobs/") for key in open_store(settings).keys("blobs/")]

@@ -1,4 +1,4 @@
-"""Files under the data dir: staging, keeping, safe names, and sweeping what a dead process left."""
+"""Uploads staged in tmp/: hashing, limits, safe names, and sweeping what a dead process left."""
 
 from __future__ import annotations
 
@@ -10,21 +10,20 @@ import pytest
 
 from app.config import Settings
 from app.errors import InputError, UploadTooLargeError
-from app.storage import blob_path, keep_upload, safe_filename, stage_upload, sweep_tmp
+from app.storage import safe_filename, stage_upload, sweep_tmp
+from app.store import blob_key
 
 
 def _settings(tmp_path: Path, **extra: int) -> Settings:
     return Settings(data_dir=tmp_path, **extra)  # type: ignore[arg-type]
 
 
-def test_an_upload_is_hashed_while_staged_and_kept_once(tmp_path: Path) -> None:
+def test_an_upload_is_hashed_while_staged(tmp_path: Path) -> None:
     settings = _settings(tmp_path)
     first = stage_upload([b"abc", b"def"], settings)
     assert first.size_bytes == 6 and first.sha256.startswith("bef57ec7")
-    kept = keep_upload(first, settings)
-    again = keep_upload(stage_upload([b"abcdef"], settings), settings)
-    assert kept == again == blob_path(settings, first.sha256) and kept.read_bytes() == b"abcdef"
-    assert list(settings.tmp_dir.iterdir()) == []
+    assert first.path.parent == settings.tmp_dir and first.path.read_bytes() == b"abcdef"
+    assert blob_key(first.sha256) == f"blobs/{first.sha256}"
 
 
 def test_too_large_or_empty_uploads_leave_nothing(tmp_path: Path) -> None:
@@ -35,7 +34,7 @@ def test_too_large_or_empty_uploads_leave_nothing(tmp_path: Path) -> None:
         stage_upload([], settings)
     assert list(settings.tmp_dir.iterdir()) == []
     with pytest.raises(InputError):
-        blob_path(settings, "../etc/passwd")
+        blob_key("../etc/passwd")
 
 
 @pytest.mark.parametrize(("given", "kept"), [("../../etc/passwd", "passwd"), ("C:\\x\\evil.bin", "evil.bin"),

@@ -8,7 +8,6 @@ import errno
 import logging
 import re
 import secrets
-from pathlib import Path
 from typing import Any
 
 from sqlalchemy import select
@@ -27,7 +26,7 @@ from app.errors import AnalysisError, LogFormatError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
 from app.services import airframes, jobs, kept_features
-from app.storage import blob_path
+from app.store import blob_key, images_prefix, open_store
 
 log = logging.getLogger(__name__)
 _HINT = re.compile(r"[^\w .-]+")
@@ -82,22 +81,24 @@ def _engine_baseline(stored: Baseline | None) -> EngineBaseline | None:
 
 def _images(settings: Settings, log_id: int, result: FlightResult,
             baseline: EngineBaseline) -> dict[str, str]:
-    folder = settings.images_dir / str(log_id)
-    folder.mkdir(parents=True, exist_ok=True)
-    key = secrets.token_hex(6)  # every analysis its own files: old results keep their pictures
-    paths = {}
+    store = open_store(settings)
+    tag = secrets.token_hex(6)  # every analysis its own files: old results keep their pictures
+    keys = {}
     for axis in result.axes:
-        relative = Path("images", str(log_id), f"{key}_{axis}.png")
-        (settings.data_dir / relative).write_bytes(render_axis_png(result, baseline, axis))
-        paths[axis] = relative.as_posix()
-    return paths
+        keys[axis] = f"{images_prefix(log_id)}{tag}_{axis}.png"
+        store.put_bytes(keys[axis], render_axis_png(result, baseline, axis))
+    return keys
 
 
-def _read(path: Path) -> ParsedLog:
-    if not path.exists():  # e.g. the data dir is not mounted on this worker's machine: worth a retry
-        raise FileNotFoundError(errno.ENOENT, "the log's file is missing", str(path))
+def _read(settings: Settings, sha256: str) -> ParsedLog:
+    """The log, read from a local copy; FileNotFoundError (worth a retry: e.g. the data dir is not
+    mounted on this worker's machine) when the store has no such file."""
+    store = open_store(settings)
     try:
-        return read_log(path)
+        with store.local_copy(blob_key(sha256)) as path:
+            return read_log(path)
+    except FileNotFoundError:
+        raise FileNotFoundError(errno.ENOENT, f"the log's file is missing from {store.where}") from None
     except LogFormatError as err:
         raise PermanentJobError(str(err)) from None
 
@@ -130,9 +131,9 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
         job = session.get(Job, job_id)
         if job is None:
             return False
-        log_id, path = job.log_id, blob_path(settings, job.log.sha256)
+        log_id, sha256 = job.log_id, job.log.sha256
     features = kept_features.load(settings, log_id)
-    flight = _read(path) if features is None else None
+    flight = _read(settings, sha256) if features is None else None
     found = _airframe(factory, log_id, flight)
     if found is None:
         return False  # deleted meanwhile
@@ -140,7 +141,7 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
     baseline = _engine_baseline(stored)
     if features is None or (baseline is not None and not features.fits(
             baseline.source, baseline.segment_samples, cut_of(baseline.config))):
-        features = features_for(flight or _read(path), baseline)
+        features = features_for(flight or _read(settings, sha256), baseline)
         kept_features.keep(settings, log_id, features)
     result = score_features(features, baseline) if baseline is not None else None
     images = _images(settings, log_id, result, baseline) if result and baseline and result.axes else {}
@@ -160,8 +161,8 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
 
 
 def _remove(settings: Settings, images: dict[str, str]) -> None:
-    for relative in images.values():
-        (settings.data_dir / relative).unlink(missing_ok=True)
+    for key in images.values():
+        open_store(settings).delete(key)
 
 
 def _details(result: FlightResult) -> dict[str, Any]:

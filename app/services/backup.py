@@ -26,7 +26,8 @@ from app.config import Settings
 from app.db.engine import make_engine
 from app.db.models import FlightLog, User, utcnow
 from app.errors import ConflictError, InputError
-from app.storage import SHA256_HEX, blob_path, ensure_dirs
+from app.storage import ensure_dirs
+from app.store import SHA256_HEX, ObjectStore, open_store
 
 MANIFEST = "manifest.json"
 FORMAT = 1
@@ -48,24 +49,21 @@ class CheckReport:
 
 def check(*, session: Session, settings: Settings) -> CheckReport:
     """Rows whose file is missing, files no row names (blobs, a deleted log's images), and leftovers."""
-    report = CheckReport()
+    report, store = CheckReport(), open_store(settings)
     logs = session.execute(select(FlightLog.id, FlightLog.original_name, FlightLog.sha256)).all()
     shas, ids = {row.sha256 for row in logs}, {str(row.id) for row in logs}
+    blobs = {key.removeprefix("blobs/") for key in store.keys("blobs/")}
     for row in logs:
-        if not blob_path(settings, row.sha256).is_file():
+        if row.sha256 not in blobs:
             report.rows_without_files.append(f"log {row.id} ({row.original_name}): blobs/{row.sha256} "
                                              "is missing")
-    if settings.blobs_dir.is_dir():
-        report.files_without_rows += [f"blobs/{p.name}" for p in sorted(settings.blobs_dir.iterdir())
-                                      if p.name not in shas]
-    if settings.images_dir.is_dir():
-        report.files_without_rows += [f"images/{p.name}" for p in sorted(settings.images_dir.iterdir())
-                                      if p.name not in ids]
-    if settings.features_dir.is_dir():
-        report.files_without_rows += [f"features/{p.name}" for p in sorted(settings.features_dir.iterdir())
-                                      if p.name.removesuffix(".npz") not in ids]
-    if settings.tmp_dir.is_dir():
-        report.leftovers = [f"tmp/{p.name}" for p in sorted(settings.tmp_dir.iterdir())]
+    report.files_without_rows += [f"blobs/{name}" for name in sorted(blobs) if name not in shas]
+    folders = {key.split("/")[1] for key in store.keys("images/")}
+    report.files_without_rows += [f"images/{name}" for name in sorted(folders) if name not in ids]
+    report.files_without_rows += [key for key in store.keys("features/")
+                                  if key.removeprefix("features/").removesuffix(".npz") not in ids]
+    local = [f"tmp/{p.name}" for p in settings.tmp_dir.iterdir()] if settings.tmp_dir.is_dir() else []
+    report.leftovers = sorted({*local, *store.keys("tmp/")})
     return report
 
 
@@ -81,21 +79,26 @@ def _libpq_url(engine: Engine) -> str:
     return engine.url.set(drivername="postgresql").render_as_string(hide_password=False)
 
 
-def _copy_files(settings: Settings, target: Path, shas: set[str] | None = None) -> int:
+def _copy_files(store: ObjectStore, target: Path, shas: set[str] | None = None) -> int:
     """Copy the blobs (only ``shas`` when given) and every log's images to ``target``; how many blobs."""
     count = 0
     (target / "blobs").mkdir(parents=True, exist_ok=True)
-    for blob in sorted(settings.blobs_dir.iterdir()) if settings.blobs_dir.is_dir() else []:
-        if not SHA256_HEX.fullmatch(blob.name) or (shas is not None and blob.name not in shas):
+    for key in list(store.keys("blobs/")):
+        name = key.removeprefix("blobs/")
+        if not SHA256_HEX.fullmatch(name) or (shas is not None and name not in shas):
             continue
-        if not (target / "blobs" / blob.name).exists():
+        if not (target / "blobs" / name).exists():
             try:
-                shutil.copy2(blob, target / "blobs" / blob.name)
+                store.fetch(key, target / "blobs" / name)
             except FileNotFoundError:
                 continue  # its log was deleted meanwhile
             count += 1
-    if shas is None and settings.images_dir.is_dir():
-        shutil.copytree(settings.images_dir, target / "images", dirs_exist_ok=True)
+    for key in list(store.keys("images/")) if shas is None else []:
+        (target / key).parent.mkdir(parents=True, exist_ok=True)
+        try:
+            store.fetch(key, target / key)
+        except FileNotFoundError:
+            continue
     return count
 
 
@@ -148,10 +151,10 @@ def backup(*, engine: Engine, settings: Settings, target: Path) -> dict[str, Any
     if target.exists() and any(target.iterdir()):
         raise ConflictError(f"{target} is not empty: back up into a new folder")
     target.mkdir(parents=True, exist_ok=True)
-    kind = _kind(engine)
-    copied = _copy_files(settings, target)
+    kind, store = _kind(engine), open_store(settings)
+    copied = _copy_files(store, target)
     database, logs, users = _dump(engine, target)
-    copied += _copy_files(settings, target, set(logs))  # logs uploaded while the database was copied
+    copied += _copy_files(store, target, set(logs))  # logs uploaded while the database was copied
     copied -= _prune(target, set(logs), {str(log_id) for log_id in logs.values()})
     missing = sorted(f"log {log_id}" for sha, log_id in logs.items() if not (target / "blobs" / sha).exists())
     manifest = {"format": FORMAT, "created_at": utcnow().isoformat(), "database": kind, "file": database,
@@ -201,10 +204,11 @@ def restore(*, engine: Engine, settings: Settings, source: Path, replace: bool =
         _run(["pg_restore", "--clean", "--if-exists", "--no-owner", f"--dbname={_libpq_url(engine)}",
               str(dump)])
     ensure_dirs(settings)
-    for blob in sorted((source / "blobs").iterdir()):
-        shutil.copy2(blob, settings.blobs_dir / blob.name)
-    if (source / "images").is_dir():
-        shutil.copytree(source / "images", settings.images_dir, dirs_exist_ok=True)
+    store = open_store(settings)
+    for path in sorted((source / "blobs").iterdir()):
+        store.upload(f"blobs/{path.name}", path)
+    for path in sorted((source / "images").rglob("*.png")) if (source / "images").is_dir() else []:
+        store.upload(path.relative_to(source).as_posix(), path)
     return manifest
 
 

@@ -19,7 +19,7 @@ from app.errors import InputError, LogFormatError, NotFoundError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
 from app.services import audit, jobs, kept_features
-from app.storage import blob_path
+from app.store import blob_key, open_store
 
 MAX_NOTE_CHARS = 500
 
@@ -49,14 +49,15 @@ def _from_kept(settings: Settings, rows: list[FlightLog]) -> EngineBaseline | No
 
 
 def _read(settings: Settings, rows: list[FlightLog]) -> list[ParsedLog]:
-    parsed = []
+    parsed, store = [], open_store(settings)
     for row in rows:
-        path = blob_path(settings, row.sha256)
-        if not path.exists():
-            raise InputError(f"log {row.id} cannot be a baseline: its file is missing from the data dir "
-                             "(`propwatch check` lists such logs; upload the file again to restore it)")
         try:
-            parsed.append(read_log(path))
+            with store.local_copy(blob_key(row.sha256)) as path:
+                parsed.append(read_log(path))
+        except FileNotFoundError:
+            raise InputError(f"log {row.id} cannot be a baseline: its file is missing from {store.where} "
+                             "(`propwatch check` lists such logs; upload the file again to restore it)"
+                             ) from None
         except LogFormatError as err:
             raise InputError(f"log {row.id} cannot be a baseline: {err}") from None
     return parsed

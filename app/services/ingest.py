@@ -14,7 +14,8 @@ from app.db.engine import begin_write, lock_blob
 from app.db.models import FlightLog, utcnow
 from app.logs.sniff import sniff
 from app.services import airframes, audit, jobs
-from app.storage import StagedUpload, blob_path, keep_upload, safe_filename, stage_upload
+from app.storage import StagedUpload, safe_filename, stage_upload
+from app.store import blob_key, open_store
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,7 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
         lock_blob(session, staged.sha256)  # and a deletion of the same bytes' log waits, or is waited for
         existing = session.scalar(select(FlightLog).where(FlightLog.sha256 == staged.sha256))
         if existing is not None:
-            if not blob_path(settings, staged.sha256).exists():
+            if not open_store(settings).exists(blob_key(staged.sha256)):
                 _restore(session, settings, staged, existing, uploader)
             session.commit()  # ends the write transaction: the caller may go on to stage more bytes
             staged.path.unlink(missing_ok=True)
@@ -56,7 +57,8 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
                      priority=jobs.NEW_FLIGHT)
         audit.record(session=session, actor=uploader, action="upload", target=f"log {log.id}",
                      detail={"file": log.original_name, "sha256": log.sha256, "bytes": log.size_bytes})
-        keep_upload(staged, settings)  # before the commit: a committed row always has its blob
+        # before the commit: a committed row always has its blob
+        open_store(settings).keep(blob_key(staged.sha256), staged.path)
         session.commit()
     except IntegrityError:
         # the same bytes arrived at the same moment in another request, and that one committed first
@@ -76,7 +78,7 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
 def _restore(session: Session, settings: Settings, staged: StagedUpload, log: FlightLog,
              uploader: str | None) -> None:
     """The stored log's file went missing and here are its bytes: keep them, and analyse it again."""
-    keep_upload(staged, settings)
+    open_store(settings).keep(blob_key(staged.sha256), staged.path)
     jobs.enqueue(session=session, log_id=log.id, max_attempts=settings.job_max_attempts,
                  priority=jobs.NEW_FLIGHT)
     audit.record(session=session, actor=uploader, action="restore_file", target=f"log {log.id}",

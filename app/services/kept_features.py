@@ -1,5 +1,5 @@
-"""Each log's scoring features, kept under the data dir when it is first analysed (a cache: the log can
-always give them again), for re-scoring and for baselines without reading the logs."""
+"""Each log's scoring features, kept in the store when it is first analysed (a cache: the log can always
+give them again), for re-scoring and for baselines without reading the logs."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import logging
 from app.analysis.features import FlightFeatures, from_bytes, to_bytes
 from app.config import Settings
 from app.errors import AnalysisError
-from app.storage import features_path, write_atomically
+from app.store import features_key, open_store
 
 log = logging.getLogger(__name__)
 
@@ -16,7 +16,7 @@ log = logging.getLogger(__name__)
 def load(settings: Settings, log_id: int) -> FlightFeatures | None:
     """The kept features of a log; None when there are none this engine reads."""
     try:
-        return from_bytes(features_path(settings, log_id).read_bytes())
+        return from_bytes(open_store(settings).get_bytes(features_key(log_id)))
     except FileNotFoundError:
         return None
     except AnalysisError as err:
@@ -25,4 +25,4 @@ def load(settings: Settings, log_id: int) -> FlightFeatures | None:
 
 
 def keep(settings: Settings, log_id: int, features: FlightFeatures) -> None:
-    write_atomically(features_path(settings, log_id), to_bytes(features))
+    open_store(settings).put_bytes(features_key(log_id), to_bytes(features))

@@ -1,14 +1,10 @@
 """Deleting a log: its rows, its file and its pictures go; a log a baseline was made from stays.
 
-The file leaves its place before the commit, under the lock of its bytes (``lock_blob``), and is only
-removed after it: an upload of the same bytes waiting for that lock then finds neither the row nor the
-file and keeps its own, and a commit that fails puts the file back."""
+The file leaves its place (to the store's ``tmp/``) before the commit, under the lock of its bytes
+(``lock_blob``), and is only removed after it: an upload of the same bytes waiting for that lock then
+finds neither the row nor the file and keeps its own, and a commit that fails puts the file back."""
 
 from __future__ import annotations
-
-import os
-import shutil
-from pathlib import Path
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -18,7 +14,7 @@ from app.db.engine import lock_blob
 from app.db.models import BaselineLog, FlightLog
 from app.errors import ConflictError, NotFoundError
 from app.services import audit
-from app.storage import blob_path, ensure_dirs, features_path
+from app.store import blob_key, features_key, images_prefix, leaving_key, open_store
 
 
 def delete_log(*, session: Session, settings: Settings, log_id: int, actor: str | None) -> str:
@@ -35,25 +31,15 @@ def delete_log(*, session: Session, settings: Settings, log_id: int, actor: str 
     audit.record(session=session, actor=actor, action="delete", target=f"log {log_id}",
                  detail={"file": name, "sha256": sha, "airframe": log.airframe_id})
     session.delete(log)
-    blob = blob_path(settings, sha)
-    ensure_dirs(settings)
-    leaving = settings.tmp_dir / f"deleted-{log_id}-{sha}"
-    moved = _move(blob, leaving)
+    store, blob, leaving = open_store(settings), blob_key(sha), leaving_key(log_id, sha)
+    moved = store.move(blob, leaving)  # False: the file was gone already
     try:
         session.commit()
     except BaseException:
-        if moved and not blob.exists():
-            os.replace(leaving, blob)
+        if moved and not store.exists(blob):
+            store.move(leaving, blob)
         raise
-    leaving.unlink(missing_ok=True)
-    shutil.rmtree(settings.images_dir / str(log_id), ignore_errors=True)
-    features_path(settings, log_id).unlink(missing_ok=True)
+    store.delete(leaving)
+    store.delete_prefix(images_prefix(log_id))
+    store.delete(features_key(log_id))
     return name
-
-
-def _move(source: Path, target: Path) -> bool:
-    try:
-        os.replace(source, target)
-    except FileNotFoundError:
-        return False  # the file was gone already
-    return True

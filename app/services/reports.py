@@ -3,8 +3,8 @@ engine and the baseline it was scored with."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 from sqlalchemy.orm import Session
@@ -18,6 +18,7 @@ from app.db.models import Analysis, Baseline
 from app.errors import NotFoundError
 from app.services import history
 from app.services.history import FlightEntry
+from app.store import images_prefix, open_store
 
 
 def engine_document(analysis: Analysis) -> dict[str, Any]:
@@ -71,14 +72,19 @@ def flight_document(*, session: Session, entry: FlightEntry) -> dict[str, Any] |
     return analysis_document(analysis, entry.log.original_name, baseline)
 
 
-def snowflake_path(*, settings: Settings, entry: FlightEntry, axis: str) -> Path:
-    """The PNG of one axis of a flight's latest analysis; NotFoundError when it has none."""
+def snowflake(*, settings: Settings, entry: FlightEntry, axis: str) -> tuple[Iterator[bytes], int]:
+    """The PNG of one axis of a flight's latest analysis, in chunks, and its size; NotFoundError when it
+    has none."""
     found = next((a for a in entry.analysis.axes if a.axis == axis), None) if entry.analysis else None
     if found is None or found.image_path is None:
         raise NotFoundError(f"log {entry.log.id} has no {axis} snowflake yet")
-    root = settings.data_dir.resolve()
-    path = (root / found.image_path).resolve()
-    # the stored name is ours, but a file outside the data dir is never served
-    if not path.is_relative_to(root) or not path.is_file():
-        raise NotFoundError(f"the {axis} snowflake of log {entry.log.id} is missing from the data dir")
-    return path
+    key = found.image_path
+    store = open_store(settings)
+    # the stored name is ours, but only a picture of this log is ever served
+    if not key.startswith(images_prefix(entry.log.id)) or not key.endswith(".png"):
+        raise NotFoundError(f"the {axis} snowflake of log {entry.log.id} is missing from {store.where}")
+    try:
+        return store.stream(key)
+    except (FileNotFoundError, ValueError):
+        raise NotFoundError(f"the {axis} snowflake of log {entry.log.id} is missing from {store.where}"
+                            ) from None

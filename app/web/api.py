@@ -10,16 +10,18 @@ from __future__ import annotations
 
 from functools import partial
 from typing import Annotated, Any
+from urllib.parse import quote
 
 from fastapi import APIRouter, Depends, File, Form, Query, Request, Response, UploadFile
-from fastapi.responses import FileResponse
+from fastapi.responses import StreamingResponse
 
 from app.db.engine import begin_write
 from app.db.models import Baseline
 from app.errors import NotFoundError
 from app.services import airframes, baselines, history, ingest, removal, reports
 from app.services.history import PAGE_FLIGHTS, AirframeHistory, AirframeSummary, FlightEntry
-from app.storage import CHUNK_BYTES, blob_path
+from app.storage import CHUNK_BYTES
+from app.store import blob_key, open_store
 from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep, one_file
 from app.web.schemas import (
     API_ERRORS,
@@ -124,26 +126,31 @@ def delete_log(log_id: Id, session: SessionDep, settings: SettingsDep, principal
     removal.delete_log(session=session, settings=settings, log_id=log_id, actor=principal.name)
 
 
-@router.get("/logs/{log_id}/snowflakes/{axis}.png", response_class=FileResponse,
+@router.get("/logs/{log_id}/snowflakes/{axis}.png", response_class=StreamingResponse,
             responses={200: {"content": {"image/png": {}}}, **NOT_FOUND})
 def get_snowflake(log_id: Id, axis: Axis, session: SessionDep, settings: SettingsDep,
-                  _: ViewerDep) -> FileResponse:
+                  _: ViewerDep) -> StreamingResponse:
     """The snowflake of one axis from the log's latest analysis, beside the baseline's."""
     entry = history.flight(session=session, log_id=log_id)
-    return FileResponse(reports.snowflake_path(settings=settings, entry=entry, axis=axis),
-                        media_type="image/png")
+    chunks, size = reports.snowflake(settings=settings, entry=entry, axis=axis)
+    return StreamingResponse(chunks, media_type="image/png", headers={"Content-Length": str(size)})
 
 
-@router.get("/logs/{log_id}/file", response_class=FileResponse,
+@router.get("/logs/{log_id}/file", response_class=StreamingResponse,
             responses={200: {"content": {"application/octet-stream": {}}}, **NOT_FOUND})
-def get_log_file(log_id: Id, session: SessionDep, settings: SettingsDep, _: ViewerDep) -> FileResponse:
+def get_log_file(log_id: Id, session: SessionDep, settings: SettingsDep, _: ViewerDep) -> StreamingResponse:
     """The log as uploaded, under its sanitized file name."""
     log = history.flight(session=session, log_id=log_id).log
-    path = blob_path(settings, log.sha256)
-    if not path.is_file():  # e.g. the data dir is not mounted here: a reason, not a bare 500
-        raise NotFoundError(f"the file of log {log_id} is missing from the data dir")
-    return FileResponse(path, media_type="application/octet-stream", filename=log.original_name,
-                        headers={"X-Content-Type-Options": "nosniff"})
+    store = open_store(settings)
+    try:
+        chunks, size = store.stream(blob_key(log.sha256))
+    except FileNotFoundError:  # e.g. the data dir is not mounted here: a reason, not a bare 500
+        raise NotFoundError(f"the file of log {log_id} is missing from {store.where}") from None
+    quoted = quote(log.original_name)  # names are sanitized at upload; quoted only if not plain ASCII
+    disposition = (f'attachment; filename="{quoted}"' if quoted == log.original_name
+                   else f"attachment; filename*=utf-8''{quoted}")
+    return StreamingResponse(chunks, media_type="application/octet-stream", headers={
+        "Content-Length": str(size), "Content-Disposition": disposition, "X-Content-Type-Options": "nosniff"})
 
 
 # -- airframes -----------------------------------------------------------------------------------------

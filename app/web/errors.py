@@ -26,6 +26,7 @@ from app.errors import (
     LogFormatError,
     NotFoundError,
     PropwatchError,
+    StoreUnavailableError,
     UploadTooLargeError,
 )
 from app.web.render import SECURITY_HEADERS
@@ -57,6 +58,7 @@ STATUS: dict[type[PropwatchError], int] = {
     UploadTooLargeError: 413,
     AnalysisError: 422,
     DiskFullError: 507,
+    StoreUnavailableError: 503,
 }
 
 

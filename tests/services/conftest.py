@@ -20,7 +20,7 @@ from app.db.engine import session_factory
 from app.db.migrate import upgrade
 from app.db.models import Analysis, FlightLog, Job
 from app.services.ingest import ingest_upload
-from app.storage import blob_path
+from app.store import blob_key
 from app.worker import run_worker
 from tests.conftest import realdata_path
 from tests.db.conftest import empty_engine  # noqa: F401 - the engine fixture over sqlite and postgresql
@@ -114,7 +114,7 @@ def block_blob(settings: Settings, factory: sessionmaker[Session], log_id: int) 
     """Swap a log's blob for a named pipe: a worker opening it waits until someone opens the other end,
     as on a data dir that hangs. Returns where the real bytes are kept meanwhile, for ``feed_pipe``."""
     with factory() as session:
-        blob = blob_path(settings, session.get_one(FlightLog, log_id).sha256)
+        blob = settings.data_dir / blob_key(session.get_one(FlightLog, log_id).sha256)
     saved = blob.with_name(blob.name + ".saved")
     shutil.move(blob, saved)
     os.mkfifo(blob)

@@ -13,7 +13,7 @@ from app.config import Settings
 from app.db.models import Baseline
 from app.errors import NotFoundError
 from app.services import baselines, removal
-from app.storage import features_path
+from app.store import features_key
 from tests.services.conftest import GOOD, analysed_flights, block_blob, restore_blob
 
 GOOD_2 = "propcut/good_prop_hover_1.BIN"
@@ -24,7 +24,7 @@ def test_the_logs_are_read_outside_a_transaction_and_the_flights_checked_again_b
         factory: sessionmaker[Session], settings: Settings) -> None:
     (first, second), airframe_id = analysed_flights(factory, settings, GOOD, GOOD_2)
     for log_id in (first, second):  # without their kept features, the logs themselves are read
-        features_path(settings, log_id).unlink()
+        (settings.data_dir / features_key(log_id)).unlink()
     saved = block_blob(settings, factory, second)  # the flights are read in id order: this one last
     outcome: list[BaseException] = []
     request = factory()

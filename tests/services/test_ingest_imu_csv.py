@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.config import Settings
 from app.db.models import FlightLog
 from app.errors import LogFormatError
-from app.storage import blob_path
+from app.store import blob_key
 from app.worker import run_worker
 from tests.conftest import realdata_path
 from tests.logs.test_imu_csv import REAL_CSVS, imu_file, seconds, write_csv
@@ -34,7 +34,7 @@ def test_an_imu_csv_upload_is_kept_and_read_by_the_worker(factory: sessionmaker[
         assert (row.format, row.original_name) == ("imu-csv", "flight.csv")
         assert row.size_bytes == path.stat().st_size
         assert row.airframe is not None and row.airframe.name == "csv rig"
-        assert blob_path(settings, row.sha256).read_bytes() == path.read_bytes()
+        assert (settings.data_dir / blob_key(row.sha256)).read_bytes() == path.read_bytes()
     assert latest_job(factory, log_id).status == "queued"
     assert run_worker(settings, idle_exit=True, factory=factory) == 1
     assert latest_job(factory, log_id).status == "done"

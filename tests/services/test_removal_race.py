@@ -16,7 +16,7 @@ from app.db.models import AuditEvent, FlightLog, Job
 from app.errors import NotFoundError
 from app.services.ingest import ingest_upload
 from app.services.removal import delete_log
-from app.storage import blob_path
+from app.store import blob_key
 from tests.conftest import realdata_path
 from tests.services.conftest import GOOD
 
@@ -59,7 +59,7 @@ def test_delete_and_upload_of_the_same_bytes_at_once_never_leave_a_row_without_i
         with factory() as session:
             rows = list(session.scalars(select(FlightLog)))
         for row in rows:
-            assert blob_path(settings, row.sha256).exists(), f"log {row.id} has no file"
+            assert (settings.data_dir / blob_key(row.sha256)).exists(), f"log {row.id} has no file"
         log_id = rows[0].id if rows else _upload(factory, settings, data)
     assert not list(settings.tmp_dir.iterdir())  # nothing left behind in tmp/
 
@@ -70,9 +70,9 @@ def test_the_same_bytes_restore_a_log_whose_file_went_missing(factory: sessionma
     log_id = _upload(factory, settings, data)
     with factory() as session:
         sha = session.get_one(FlightLog, log_id).sha256
-    blob_path(settings, sha).unlink()
+    (settings.data_dir / blob_key(sha)).unlink()
     assert _upload(factory, settings, data) == log_id  # still the same log
-    assert blob_path(settings, sha).read_bytes() == data
+    assert (settings.data_dir / blob_key(sha)).read_bytes() == data
     with factory() as session:
         actions = list(session.scalars(select(AuditEvent.action).where(AuditEvent.target == f"log {log_id}")))
         queued = session.scalars(select(Job.status).where(Job.log_id == log_id).order_by(Job.id)).all()

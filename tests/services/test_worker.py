@@ -19,7 +19,7 @@ from app.db.models import FlightLog, Job, utcnow
 from app.errors import InputError
 from app.services import baselines
 from app.sim.simulator import FlightOptions, simulate_flight
-from app.storage import blob_path, features_path
+from app.store import blob_key, features_key
 from app.worker import run_worker
 from tests.conftest import PROPCUT_BINARIES, realdata_path
 from tests.services.conftest import (
@@ -95,7 +95,7 @@ def test_a_missing_file_is_retried_with_backoff_then_failed(factory: sessionmake
     assert run_worker(backing_off, idle_exit=True, factory=factory) == 1  # the retry is not due yet
     job = latest_job(factory, log_id)
     assert (job.status, job.attempts) == ("queued", 1)
-    assert job.last_error == "cannot use the data dir: the log's file is missing"
+    assert job.last_error == "the log's file is missing from the data dir"
     assert job.run_after > utcnow() + timedelta(seconds=55)
     with factory() as session:  # due now: the remaining attempts run, then the job fails for good
         session.get_one(Job, job.id).run_after = utcnow()
@@ -103,7 +103,7 @@ def test_a_missing_file_is_retried_with_backoff_then_failed(factory: sessionmake
     assert run_worker(settings, idle_exit=True, factory=factory) == settings.job_max_attempts - 1
     job = latest_job(factory, log_id)
     assert (job.status, job.attempts) == ("failed", settings.job_max_attempts)
-    assert job.last_error == "cannot use the data dir: the log's file is missing"
+    assert job.last_error == "the log's file is missing from the data dir"
 
 
 def start_worker(settings: Settings, factory: sessionmaker[Session], grace_s: float,
@@ -242,12 +242,12 @@ def test_a_flight_uploaded_during_a_rescore_is_analysed_before_the_rescored_ones
 def test_a_new_baseline_rescores_from_the_kept_features_without_reading_the_logs(
         factory: sessionmaker[Session], settings: Settings) -> None:
     (good, cut), airframe_id = analysed_flights(factory, settings, GOOD, CUT)
-    kept = {log_id: features_path(settings, log_id) for log_id in (good, cut)}
+    kept = {log_id: settings.data_dir / features_key(log_id) for log_id in (good, cut)}
     assert all(path.is_file() for path in kept.values())
     with factory() as session:
         baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
                                note="", actor="tests")
-        blob = blob_path(settings, session.get_one(FlightLog, cut).sha256)
+        blob = settings.data_dir / blob_key(session.get_one(FlightLog, cut).sha256)
     hidden = blob.with_name("hidden")
     blob.rename(hidden)  # the cut flight's log cannot be read: only its features can score it
     kept[good].write_bytes(b"damaged")  # the healthy one's features are unreadable: its log is read again
@@ -274,7 +274,7 @@ def test_a_baseline_is_built_from_kept_features_without_reading_the_logs(
         factory: sessionmaker[Session], settings: Settings) -> None:
     (good, cut), airframe_id = analysed_flights(factory, settings, GOOD, CUT)
     with factory() as session:
-        blobs = [blob_path(settings, session.get_one(FlightLog, i).sha256) for i in (good, cut)]
+        blobs = [settings.data_dir / blob_key(session.get_one(FlightLog, i).sha256) for i in (good, cut)]
     for blob in blobs:  # neither log can be read: only their kept features can make the baseline
         blob.rename(blob.with_name(blob.name + ".hidden"))
     with factory() as session:
@@ -283,7 +283,7 @@ def test_a_baseline_is_built_from_kept_features_without_reading_the_logs(
         assert stored.details["strength"]["flights"] == 1
     assert run_worker(settings, idle_exit=True, factory=factory) == 2
     assert analyses_of(factory, cut)[-1].verdict in {"suspect", "fault"}
-    features_path(settings, good).unlink()
+    (settings.data_dir / features_key(good)).unlink()
     with factory() as session, pytest.raises(InputError, match="file is missing"):  # no features, no file
         baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
                                note="", actor="tests")

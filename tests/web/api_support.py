@@ -42,7 +42,7 @@ def stored(server: Server) -> tuple[int, int, list[Path], list[Path]]:
         logs = session.scalar(select(func.count()).select_from(FlightLog)) or 0
         jobs = session.scalar(select(func.count()).select_from(Job)) or 0
     settings = server.settings
-    return logs, jobs, sorted(settings.blobs_dir.iterdir()), sorted(settings.tmp_dir.iterdir())
+    return logs, jobs, sorted(settings.blobs_dir.glob("*")), sorted(settings.tmp_dir.glob("*"))
 
 
 def nothing_stored(server: Server) -> None:

@@ -36,7 +36,7 @@ def test_a_viewer_reads_but_cannot_upload(server: Server) -> None:
         assert client.get("/api/v1/airframes").json() == []
         detail = problem(upload(client, b"FMT,not important"), 403)
     assert "maintainer" in detail
-    assert list(server.settings.blobs_dir.iterdir()) == []
+    assert list(server.settings.blobs_dir.glob("*")) == []
 
 
 def test_a_maintainer_cannot_manage_tokens_or_users(server: Server) -> None:
@@ -109,7 +109,7 @@ def test_a_logged_in_browser_uses_the_api_with_its_csrf_token(server: Server, br
     assert client.get("/api/v1/airframes").status_code == 200
     data = sim_log(duration_s=49.0, imu_rate_hz=25)
     assert "expired" in problem(upload(client, data), 403)
-    assert list(server.settings.blobs_dir.iterdir()) == []
+    assert list(server.settings.blobs_dir.glob("*")) == []
     client.headers["X-CSRF-Token"] = page_csrf(client)
     answer = upload(client, data)
     assert answer.status_code == 202, answer.text
