@@ -1,4 +1,5 @@
-# propwatch: the web service and, with another command, a worker (same image).
+# propwatch: the web service and, with another command, a worker (same image). compose.yaml runs it for
+# a fleet: PostgreSQL, an S3-compatible store and N workers on their own machines.
 #   docker build -t propwatch .
 #   docker run -p 8000:8000 -v propwatch-data:/data -e PROPWATCH_SECRET_KEY=... propwatch
 #   docker run --no-healthcheck -v propwatch-data:/data -e PROPWATCH_DATABASE_URL=... propwatch worker
@@ -31,11 +32,11 @@ COPY app ./app
 COPY migrations ./migrations
 COPY templates ./templates
 COPY static ./static
-USER propwatch
+USER 10001:10001
 VOLUME ["/data"]
 EXPOSE 8000
 STOPSIGNAL SIGTERM
 HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \
-    CMD python -c "import urllib.request,sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=4).status != 200)"
+    CMD ["python", "-c", "import urllib.request,sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=4).status != 200)"]
 ENTRYPOINT ["python", "-m", "app.cli"]
 CMD ["serve", "--host", "0.0.0.0", "--port", "8000"]

@@ -29,9 +29,10 @@ test: $(STAMP) ## run the whole test suite (lint first)
 	$(PY) -m pytest
 
 .PHONY: lint
-lint: $(STAMP) ## ruff and mypy
+lint: $(STAMP) ## ruff, mypy and hadolint (the Dockerfile)
 	$(VENV)/bin/ruff check app tests bench
 	$(VENV)/bin/mypy app
+	$(VENV)/bin/hadolint Dockerfile
 
 .PHONY: bench
 bench: $(STAMP) ## run the benchmarks and print their results (see docs/benchmarks.md)
