@@ -51,6 +51,9 @@ def _rule_words(rule: str) -> str:
 def unknown_reason(report: HoverReport, rate_hz: float | None, evidence: Evidence | None) -> str:
     """Why a flight cannot be judged: what is missing, and what flight would give a verdict."""
     if rate_hz is None:
+        if report.log_s < 30.0:  # a few seconds and not one accelerometer sample: a log cut off early
+            return (f"the log ends {report.log_s:.0f} s in and holds no accelerometer data: it looks cut "
+                    "off; upload the whole log of the flight")
         return "the log holds no accelerometer data"
     if rate_hz < MIN_RATE_HZ:
         return (f"the accelerometer is logged at {rate_hz:.1f} Hz, too slow to judge the propellers "

@@ -214,6 +214,22 @@ def features_for(log: FlightLog, baseline: Baseline | None) -> FlightFeatures:
     return extract(log, cut_of(baseline.config), baseline.source, baseline.segment_samples)
 
 
+def preview(features: FlightFeatures, cfg: AnalysisConfig = AnalysisConfig()) -> FlightResult:
+    """A flight before its airframe has a baseline: its steady stretches and the evidence they hold, as a
+    baseline of the default cut would count it. The reason is empty when a score would have enough;
+    otherwise it names what is missing, as a scored flight's would."""
+    report, rate, every = features.report, features.rate_hz, features.segments
+    if every is None or rate is None:
+        return FlightResult(features.file, report.windows, "unknown", unknown_reason(report, rate, None), {},
+                            {}, None)
+    segs = evenly(every, cfg.max_scored_segments)
+    samples = features.segment_samples
+    evidence = Evidence(report.steady_s, len(report.windows), len(segs), samples / rate,
+                        _group_size(cfg, samples, rate))
+    reason = "" if evidence.enough else unknown_reason(report, rate, evidence)
+    return FlightResult(features.file, report.windows, "unknown", reason, {}, {}, None, evidence)
+
+
 def analyze_flight(log: FlightLog, baseline: Baseline) -> FlightResult:
     """Score the flight's hover segments, from all its steady stretches together, against the baseline,
     per axis, then the flight."""

@@ -16,7 +16,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.analysis import ENGINE_VERSION
 from app.analysis.document import second_opinion_dict, suspect_rotor
 from app.analysis.pipeline import Baseline as EngineBaseline
-from app.analysis.pipeline import FlightResult, cut_of, features_for, score_features
+from app.analysis.pipeline import FlightResult, cut_of, features_for, preview, score_features
 from app.analysis.render import render_axis_png
 from app.analysis.stored import baseline_from_dict
 from app.config import Settings
@@ -143,8 +143,8 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
             baseline.source, baseline.segment_samples, cut_of(baseline.config))):
         features = features_for(flight or _read(settings, sha256), baseline)
         kept_features.keep(settings, log_id, features)
-    result = score_features(features, baseline) if baseline is not None else None
-    images = _images(settings, log_id, result, baseline) if result and baseline and result.axes else {}
+    result = score_features(features, baseline) if baseline is not None else preview(features)
+    images = _images(settings, log_id, result, baseline) if baseline and result.axes else {}
     try:
         analysis = _analysis_row(log_id, stored, baseline, result, airframe_id, images)
     except Exception:
@@ -165,6 +165,18 @@ def _remove(settings: Settings, images: dict[str, str]) -> None:
         open_store(settings).delete(key)
 
 
+def _unscored_reason(result: FlightResult, airframe_id: int | None) -> str:
+    """Why a flight with no baseline to score against has no verdict: what the flight itself lacks comes
+    first (no baseline would help), then what the airframe lacks."""
+    if result.reason:
+        return result.reason
+    if airframe_id is None:
+        return "the log names no flight controller board and no airframe was given at upload"
+    used = result.evidence.used_s if result.evidence is not None else 0.0
+    return (f"the airframe has no baseline yet: mark healthy flights as its baseline (this flight holds "
+            f"{used:.0f} s of steady flight, enough to be one of them if its propellers were healthy)")
+
+
 def _details(result: FlightResult) -> dict[str, Any]:
     """What ``analyze --json`` adds to a flight beyond its scores: the steady flight the score rests on
     (also for a flight too short to score: it tells what was missing), the second opinion of motor
@@ -180,15 +192,12 @@ def _details(result: FlightResult) -> dict[str, Any]:
 
 
 def _analysis_row(log_id: int, stored: Baseline | None, baseline: EngineBaseline | None,
-                  result: FlightResult | None, airframe_id: int | None, images: dict[str, str]) -> Analysis:
-    if result is None or baseline is None:
-        why = ("the airframe has no baseline yet: mark healthy flights as its baseline"
-               if airframe_id is not None else
-               "the log names no flight controller board and no airframe was given at upload")
-        return Analysis(log_id=log_id, baseline_id=None, engine_version=ENGINE_VERSION, params={},
-                        status="no_baseline", verdict="unknown", reason=why, stream=None, hover_windows=[],
-                        details={})
+                  result: FlightResult, airframe_id: int | None, images: dict[str, str]) -> Analysis:
     windows = [{"start_s": w.start_s, "end_s": w.end_s, "reason": w.reason} for w in result.windows]
+    if baseline is None:
+        return Analysis(log_id=log_id, baseline_id=None, engine_version=ENGINE_VERSION, params={},
+                        status="no_baseline", verdict="unknown", reason=_unscored_reason(result, airframe_id),
+                        stream=None, hover_windows=windows, details=_details(result))
     row = Analysis(log_id=log_id, baseline_id=stored.id if stored else None, engine_version=ENGINE_VERSION,
                    params=baseline.config.as_dict(),
                    status="ok" if result.axes else "no_hover", verdict=result.verdict, reason=result.reason,

@@ -40,7 +40,8 @@ def test_an_imu_csv_upload_is_kept_and_read_by_the_worker(factory: sessionmaker[
     assert latest_job(factory, log_id).status == "done"
     (analysis,) = analyses_of(factory, log_id)
     assert (analysis.status, analysis.verdict) == ("no_baseline", "unknown")
-    assert "no baseline yet" in analysis.reason  # the airframe named at upload: a CSV names no board
+    # 10 s of samples: what the flight itself lacks comes before the airframe's missing baseline
+    assert analysis.reason.startswith("only 10 s of steady flight") and "fly a 20 s hover" in analysis.reason
     with factory() as session:
         assert session.get_one(FlightLog, log_id).duration_s == pytest.approx(1999 / 200.0)
 

@@ -170,7 +170,15 @@ def test_an_analysis_keeps_what_its_verdict_rests_on_and_a_baseline_its_strength
     good = ingest_file(factory, settings, simulated(tmp_path, "good.bin"))
     short = ingest_file(factory, settings, simulated(tmp_path, "short.bin", seed=4, duration_s=49.0))
     assert run_worker(settings, idle_exit=True, factory=factory) == 2
-    assert [analyses_of(factory, i)[0].details for i in (good, short)] == [{}, {}]  # no baseline: nothing
+    before = [analyses_of(factory, i)[0] for i in (good, short)]
+    # no baseline yet: no scores, but the steady flight each holds, and what the short one lacks
+    assert [(a.status, a.axes, a.details["second_opinion"], a.details["suspect_rotor"]) for a in before] == [
+        ("no_baseline", [], None, None)] * 2
+    assert before[0].hover_windows and before[0].details["evidence"]["used_s"] >= 16.0
+    assert "no baseline yet" in before[0].reason
+    assert "s of steady flight, enough to be one" in before[0].reason
+    assert before[1].details["evidence"]["used_s"] < before[1].details["evidence"]["needed_s"]
+    assert before[1].reason.startswith("only ") and "fly a" in before[1].reason
     with factory() as session:
         airframe_id = session.get_one(FlightLog, good).airframe_id
         assert airframe_id is not None
@@ -287,3 +295,25 @@ def test_a_baseline_is_built_from_kept_features_without_reading_the_logs(
     with factory() as session, pytest.raises(InputError, match="file is missing"):  # no features, no file
         baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
                                note="", actor="tests")
+
+
+@pytest.mark.realdata
+def test_a_log_cut_off_early_says_so_with_or_without_a_baseline(factory: sessionmaker[Session],
+                                                                 settings: Settings) -> None:
+    whole = realdata_path(CUT).read_bytes()
+    early = ingest_bytes(factory, settings, whole[:30_000], "cut_off.BIN")  # formats and parameters only
+    assert run_worker(settings, idle_exit=True, factory=factory) == 1
+    (first,) = analyses_of(factory, early)
+    assert first.status == "no_baseline" and first.details["evidence"] is None
+    # not "no board": what the flight lacks comes first, in words a crew acts on
+    assert first.reason == ("the log ends 0 s in and holds no accelerometer data: it looks cut off; upload "
+                            "the whole log of the flight")
+    (good, _), airframe_id = analysed_flights(factory, settings, GOOD, CUT)
+    with factory() as session:
+        session.get_one(FlightLog, early).airframe_id = airframe_id
+        session.commit()
+        baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
+                               note="", actor="tests")
+    run_worker(settings, idle_exit=True, factory=factory)
+    scored = analyses_of(factory, early)[-1]
+    assert (scored.status, scored.verdict, scored.reason) == ("no_hover", "unknown", first.reason)

@@ -99,7 +99,9 @@ def test_upload_score_set_a_baseline_and_read_the_history(any_server: Server) ->
         assert _log(client, good_id)["airframe_id"] == airframe_id  # one board, one airframe
         assert first["analysis"]["verdict"] == "unknown" and first["analysis"]["baseline"] is None
         assert set(first["analysis"]) == FLIGHT_KEYS  # not scored: nothing more to say of it
-        assert [first["analysis"][k] for k in ("evidence", "second_opinion", "suspect_rotor")] == [None] * 3
+        assert [first["analysis"][k] for k in ("second_opinion", "suspect_rotor")] == [None] * 2
+        assert first["analysis"]["evidence"]["used_s"] >= first["analysis"]["evidence"]["needed_s"]
+        assert first["analysis"]["hover_windows"]  # what a maintainer judges a baseline flight by
         assert "baseline" in first["analysis"]["reason"]
         problem(client.get(f"/api/v1/logs/{cut_id}/snowflakes/z.png"), 404)
 
