@@ -48,6 +48,14 @@
     this.state.textContent = "refused: " + text;
   };
 
+  // what the verdict asks of the crew, as the flight page says it
+  var VERDICT_WORDS = {
+    healthy: "healthy, no sign of propeller damage",
+    suspect: "suspect, inspect the propellers before the next flight",
+    fault: "fault, do not fly until the propellers are checked",
+    unknown: "no verdict (the flight page says what is missing)"
+  };
+
   function parse(text) {
     try { return JSON.parse(text); } catch (e) { return {}; }
   }
@@ -60,7 +68,9 @@
         if (!r.ok) { row.fail(body.detail || "HTTP " + r.status); return; }
         row.item.setAttribute("data-state", body.status);
         if (body.status === "failed") { row.fail(body.error || "the analysis failed"); return; }
-        row.show(body.status === "done" ? "analysed" : body.status + "…", body.url || link);
+        var verdict = body.status === "done" && body.analysis ? body.analysis.verdict : null;
+        if (verdict) row.item.setAttribute("data-verdict", verdict);
+        row.show(verdict ? "analysed: " + (VERDICT_WORDS[verdict] || verdict) : body.status + "…", body.url || link);
         if (body.status !== "done") setTimeout(function () { poll(row, id, link); }, POLL_MS);
       })
       .catch(function () { setTimeout(function () { poll(row, id, link); }, POLL_MS * 5); });

@@ -18,6 +18,7 @@ from app.db.engine import begin_write
 from app.errors import AuthError, ForbiddenError
 from app.services import accounts, history, logins, users
 from app.web import pages_admin, pages_maintain
+from app.web.advice import advise
 from app.web.chart import similarity_chart
 from app.web.deps import (
     CSRF_FIELD,
@@ -129,8 +130,9 @@ def flight(request: Request, session: SessionDep, principal: ViewerDep, log_id: 
     entry = history.flight(session=session, log_id=log_id)
     baseline_id = entry.analysis.baseline_id if entry.analysis is not None else None
     refresh_s = REFRESH_S if entry.status in ACTIVE else None
-    return page(request, "flight.html", principal, entry=entry, refresh_s=refresh_s,
-                baseline=history.baseline(session=session, baseline_id=baseline_id),
+    baseline = history.baseline(session=session, baseline_id=baseline_id)
+    return page(request, "flight.html", principal, entry=entry, refresh_s=refresh_s, baseline=baseline,
+                advice=advise(entry.analysis, baseline) if entry.status == "done" else None,
                 png_width=WIDTH_PX, png_height=HEIGHT_PX)
 
 

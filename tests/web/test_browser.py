@@ -97,6 +97,9 @@ def test_upload_two_files_and_open_the_analysed_flight(server: Server, tmp_path:
             worker = Worker(server)
             worker.start()
             expect(log_row).to_have_attribute("data-state", "done", timeout=WAIT_MS)
+            expect(log_row).to_have_attribute("data-verdict", "suspect")
+            expect(log_row.locator(".state")).to_contain_text(
+                "analysed: suspect, inspect the propellers before the next flight")
             worker.join(WAIT_MS / 1000)
             if worker.error is not None:
                 raise worker.error

@@ -325,7 +325,9 @@ def test_a_flight_page_tells_what_the_verdict_rests_on(server: Server, browsers:
 
     unscored = soup(crew.get("/flights/1"))
     assert "no baseline yet" in text(unscored, "#why-unknown .reason")
-    assert not unscored.select("#evidence") and not unscored.select("#second-opinion")
+    # before a baseline, the steady flight a maintainer judges a baseline flight by
+    assert text(unscored, "#evidence").startswith("Usable steady flight: ")
+    assert not unscored.select("#second-opinion")
     assert not unscored.select("#suspect-rotor") and not unscored.select("#thin-baseline")
 
     airframe = str(one(unscored, ".summary a.airframe-link")["href"])
@@ -347,6 +349,13 @@ def test_a_flight_page_tells_what_the_verdict_rests_on(server: Server, browsers:
     assert evidence.startswith("Based on ") and "s of steady flight in 1 stretch;" in evidence
     assert "a verdict needs at least 16 s" in evidence
     assert text(flight, "#verdict #thin-baseline") == "Thin baseline. " + advice
+    # the verdict as an action, with how sure it is and why not surer; the engine's words folded away
+    assert text(flight, "#advice .headline") == "Possible propeller damage."
+    assert text(flight, "#advice #action").startswith("Inspect the propellers before the next flight. If")
+    said = [c["data-caveat"] for c in flight.select("#advice .caveats li")]
+    assert said[0] == "thin-baseline" and "slow-log" not in said  # a 400 Hz log
+    assert one(flight, "#advice")["data-sureness"] == {1: "moderate"}.get(len(said), "low")
+    assert "weighted severity" in text(flight, "details#engine-reason .reason")
     signals = flight.select("#second-opinion ul.signals li")
     assert [s["data-signal"] for s in signals] == ["motor_outputs", "vibe", "accel_level"]
     for signal in signals:
@@ -362,6 +371,8 @@ def test_a_flight_page_tells_what_the_verdict_rests_on(server: Server, browsers:
 
     two = soup(crew.get(f"/flights/{rows['two_hovers.bin']}"))
     assert verdicts(two, "#verdict h2") == ["healthy"] and not two.select("#suspect-rotor")
+    assert text(two, "#advice .headline") == "No sign of propeller damage."
+    assert text(two, "#advice #action") == "No action needed."
     assert "s of steady flight in 2 stretches;" in text(two, "#evidence")
     assert {s.get_text(strip=True) for s in two.select("#second-opinion .opinion")} == {"agrees"}
 
@@ -373,6 +384,7 @@ def test_a_flight_page_tells_what_the_verdict_rests_on(server: Server, browsers:
     assert text(short, "#evidence").startswith("Usable steady flight: 12 s in 1 stretch;")
     assert not short.select("#second-opinion") and not short.select("#suspect-rotor")
     assert not short.select("#thin-baseline")  # nothing was judged against it
+    assert not short.select("#advice")  # no verdict: its reason says what to fly
 
 
 def test_a_baseline_of_an_older_engine_fails_the_flight_once_and_says_what_to_do(

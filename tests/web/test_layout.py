@@ -1,0 +1,136 @@
+"""Every page in a real browser (Debian's Chromium) at a phone's 390 px and a desktop's 1366 px: nothing
+wider than the window, no console errors, no request leaving 127.0.0.1. Screenshots of each page go to
+``tests/artifacts/layout/`` (not committed) for a person to look at.
+
+The data: an airframe with a one-flight baseline and a damaged flight scored against it (real propcut
+logs), a truncated log that cannot be read, and the octocopter's hand-flown flight."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from urllib.parse import urlsplit
+
+import pytest
+from playwright.sync_api import Page, sync_playwright
+
+from app.db.engine import session_scope
+from app.db.models import FlightLog
+from app.services import ingest
+from tests.conftest import realdata_path
+from tests.web.conftest import PASSWORD, Server
+from tests.web.pages_support import run_jobs
+from tests.web.test_browser import GOOD, baseline_from, chromium
+
+ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts" / "layout"
+WIDTHS = (390, 1366)
+CUT = "propcut/25_mm_cut_hover_1.BIN"
+OCTO = "octo/octo_healthy_02.BIN"
+
+
+def _ingest(server: Server, data: bytes, name: str) -> int:
+    with session_scope(server.factory) as session:
+        return ingest.ingest_upload(session=session, settings=server.settings, chunks=[data], filename=name,
+                                    airframe_name=None, uploader="tests").log.id
+
+
+def _log_in(page: Page, server: Server, name: str) -> None:
+    page.goto(f"{server.url}/login")
+    page.fill("#login-form input[name=name]", name)
+    page.fill("#login-form input[name=password]", PASSWORD)
+    page.click("#login-form button[type=submit]")
+    page.wait_for_url(f"{server.url}/")
+
+
+@pytest.mark.realdata
+def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_requests(server: Server) -> None:
+    executable = chromium()
+    baseline_from(server, realdata_path(GOOD))
+    cut = _ingest(server, realdata_path(CUT).read_bytes(), Path(CUT).name)
+    truncated = _ingest(server, realdata_path(CUT).read_bytes()[:30_000], "cut_off.BIN")
+    octo = _ingest(server, realdata_path(OCTO).read_bytes(), Path(OCTO).name)
+    run_jobs(server)
+    with server.factory() as session:
+        airframe = session.get_one(FlightLog, cut).airframe_id
+    server.user("ada", "admin")
+    pages = {"fleet": "/", "airframe": f"/airframes/{airframe}", "flight": f"/flights/{cut}",
+             "flight-truncated": f"/flights/{truncated}", "flight-octo": f"/flights/{octo}",
+             "upload": "/upload", "uploads": "/uploads", "account": "/account", "users": "/admin/users",
+             "tokens": "/admin/tokens", "not-found": "/flights/999999"}
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    problems: list[str] = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=executable)
+        try:
+            for width in WIDTHS:
+                context = browser.new_context(viewport={"width": width, "height": 900})
+                page = context.new_page()
+                errors: list[str] = []
+                outside: list[str] = []
+                # a failed load is logged to the console as well: it is judged by its response below
+                page.on("console", lambda m, e=errors: e.append(m.text)
+                        if m.type == "error" and not m.text.startswith("Failed to load resource") else None)
+                # a page's own status is its answer (the 404 page); anything it loads must be found
+                page.on("response", lambda r, e=errors: e.append(f"{r.status} {r.url}")
+                        if r.status >= 400 and r.request.resource_type != "document" else None)
+                page.on("pageerror", lambda err, e=errors: e.append(str(err)))
+                page.on("request", lambda r, o=outside: o.append(r.url)
+                        if urlsplit(r.url).hostname not in ("127.0.0.1", None) else None)
+                page.goto(f"{server.url}/login")
+                problems += _check(page, f"login@{width}", width, errors, outside)
+                _log_in(page, server, "ada")
+                for name, path in pages.items():
+                    page.goto(f"{server.url}{path}")
+                    page.wait_for_load_state("load")
+                    problems += _check(page, f"{name}@{width}", width, errors, outside)
+                context.close()
+        finally:
+            browser.close()
+    assert problems == [], "\n".join(problems)
+
+
+def _check(page: Page, label: str, width: int, errors: list[str], outside: list[str]) -> list[str]:
+    """What is wrong with the page just loaded; its screenshot is kept. Empties the error lists."""
+    page.screenshot(path=str(ARTIFACTS / f"{label}.png"), full_page=True)
+    found = []
+    scroll = int(page.evaluate("document.documentElement.scrollWidth"))
+    if scroll > width:
+        wide = page.evaluate("""w => [...document.querySelectorAll('body *')]
+            .filter(e => e.getBoundingClientRect().right > w + 1).slice(0, 3)
+            .map(e => e.tagName + '.' + e.className + ' ' + Math.round(e.getBoundingClientRect().right))""",
+                             width)
+        found.append(f"{label}: {scroll} px wide ({'; '.join(wide)})")
+    found += [f"{label}: {text}" for text in errors]
+    found += [f"{label}: request to {url}" for url in outside]
+    errors.clear()
+    outside.clear()
+    return found
+
+
+@pytest.mark.realdata
+def test_deleting_a_log_asks_first_and_every_page_names_its_icon(server: Server) -> None:
+    executable = chromium()
+    log_id = _ingest(server, realdata_path(CUT).read_bytes()[:30_000], "cut_off.BIN")
+    run_jobs(server)
+    server.user("mo", "maintainer")
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=executable)
+        try:
+            page = browser.new_page(viewport={"width": 390, "height": 800})
+            _log_in(page, server, "mo")
+            icon = page.get_attribute("link[rel=icon]", "href")
+            assert icon is not None and page.request.get(f"{server.url}{icon}").status == 200
+            page.goto(f"{server.url}/flights/{log_id}")
+            asked: list[str] = []
+            page.once("dialog", lambda d: (asked.append(d.message), d.dismiss()))
+            page.click("#delete-log button[type=submit]")
+            assert asked == ["Delete cut_off.BIN with its analyses and pictures? This cannot be undone."]
+            assert page.url == f"{server.url}/flights/{log_id}"
+            with server.factory() as session:
+                assert session.get(FlightLog, log_id) is not None  # dismissed: nothing happened
+            page.once("dialog", lambda d: d.accept())
+            page.click("#delete-log button[type=submit]")
+            page.wait_for_url(f"{server.url}/")
+            with server.factory() as session:
+                assert session.get(FlightLog, log_id) is None
+        finally:
+            browser.close()
