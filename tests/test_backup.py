@@ -119,12 +119,14 @@ def test_check_names_rows_without_files_and_files_without_rows(
     (settings.images_dir / "999" / "a1_z.png").write_bytes(b"a deleted log's picture")
     settings.features_dir.mkdir(parents=True, exist_ok=True)
     (settings.features_dir / "999.npz").write_bytes(b"stray")
+    (settings.data_dir / "plots").mkdir()
+    (settings.data_dir / "plots" / "999.json.gz").write_bytes(b"stray")
     capsys.readouterr()
     assert main(["check"]) == 1
     out = capsys.readouterr().out
     assert f"row without its file: log {lost} (f.bin): blobs/{sha} is missing" in out
     assert f"file without a row: blobs/{'0' * 64}" in out and "file without a row: images/999" in out
-    assert "file without a row: features/999.npz" in out
+    assert "file without a row: features/999.npz" in out and "file without a row: plots/999.json.gz" in out
     assert f"log {kept} " not in out
     assert main(["check", "--json"]) == 1
     report = json.loads(capsys.readouterr().out)

@@ -1,8 +1,11 @@
-"""PNG snowflakes for people: one axis of a flight beside the baseline's reference, with its score.
+"""PNG snowflakes for people: one axis of a flight beside the baseline's reference and the difference
+between them, with its score.
 
-Layout (pixels): a label row of HEADER_PX, then the flight's panel and the baseline's panel of PANEL_PX
-each, a SEPARATOR_PX grey bar between them and their labels, then a FOOTER_PX row with the axis, the
-similarity vs the threshold and the axis verdict in the verdict's colour. Dots are dark on white.
+Layout (pixels): a label row of HEADER_PX, then three panels of PANEL_PX (this flight, the baseline,
+the difference) with SEPARATOR_PX grey bars between them and their labels, then, when captioned, a
+FOOTER_PX row with the axis, the similarity vs the threshold and the axis verdict in the verdict's
+colour (the web page prints that line itself, so its pictures go without it). Dots are dark on white;
+in the difference, dots both have are grey, dots only this flight has orange, only the baseline's blue.
 """
 
 from __future__ import annotations
@@ -24,47 +27,71 @@ PANEL_PX = 240  # whole blocks for the usual image sizes: 12, 16, 20, 24, 48, 60
 SEPARATOR_PX = 2
 HEADER_PX = 22
 FOOTER_PX = 26
-WIDTH_PX = 2 * PANEL_PX + SEPARATOR_PX
+WIDTH_PX = 3 * PANEL_PX + 2 * SEPARATOR_PX
 HEIGHT_PX = HEADER_PX + PANEL_PX + FOOTER_PX
+PAGE_HEIGHT_PX = HEADER_PX + PANEL_PX  # without the caption
 DOT_GREY = 32
+BOTH_BGR: BGR = (150, 150, 150)
+ONLY_FLIGHT_BGR: BGR = (0, 120, 245)  # orange
+ONLY_BASELINE_BGR: BGR = (200, 110, 20)  # blue
 SEPARATOR_BGR: BGR = (170, 170, 170)
 LABEL_BGR: BGR = (60, 60, 60)
 VERDICT_BGR: dict[str, BGR] = {"healthy": (0, 150, 0), "suspect": (0, 140, 255), "fault": (0, 0, 210)}
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
+def _cells(binary: U8) -> U8:
+    scaled: U8 = np.asarray(cv2.resize(binary, (PANEL_PX, PANEL_PX), interpolation=cv2.INTER_NEAREST))
+    return scaled
+
+
 def panel(binary: U8) -> U8:
     """A binary matrix (1 = dot) as a PANEL_PX square BGR image, each cell a block of equal pixels."""
-    scaled = cv2.resize(binary, (PANEL_PX, PANEL_PX), interpolation=cv2.INTER_NEAREST)
-    grey = np.where(np.asarray(scaled) > 0, DOT_GREY, 255).astype(np.uint8)
+    grey = np.where(_cells(binary) > 0, DOT_GREY, 255).astype(np.uint8)
     return np.repeat(grey[:, :, None], 3, axis=2)
+
+
+def difference(flight: U8, reference: U8) -> U8:
+    """Where this flight's pattern and the baseline's agree (grey) and where they differ (orange: only
+    this flight has dots there; blue: only the baseline has)."""
+    mine, theirs = _cells(flight) > 0, _cells(reference) > 0
+    image = np.full((PANEL_PX, PANEL_PX, 3), 255, np.uint8)
+    image[mine & theirs] = BOTH_BGR
+    image[mine & ~theirs] = ONLY_FLIGHT_BGR
+    image[~mine & theirs] = ONLY_BASELINE_BGR
+    return image
 
 
 def _text(image: U8, text: str, x: int, y: int, colour: BGR, scale: float = 0.45) -> None:
     cv2.putText(image, text, (x, y), _FONT, scale, colour, 1, cv2.LINE_AA)
 
 
-def render_axis(result: FlightResult, baseline: Baseline, axis: str) -> U8:
-    """The BGR image (HEIGHT_PX, WIDTH_PX, 3) of one axis; AnalysisError when the axis was not scored."""
+def render_axis(result: FlightResult, baseline: Baseline, axis: str, caption: bool = True) -> U8:
+    """The BGR image (HEIGHT_PX or, without caption, PAGE_HEIGHT_PX, WIDTH_PX, 3) of one axis;
+    AnalysisError when the axis was not scored."""
     if axis not in result.binaries or axis not in result.axes or axis not in baseline.axes:
         raise AnalysisError(f"{Path(result.file).name} has no snowflake for axis {axis}: {result.reason}")
     score = result.axes[axis]
-    image = np.full((HEIGHT_PX, WIDTH_PX, 3), 255, np.uint8)
-    right = PANEL_PX + SEPARATOR_PX
-    image[HEADER_PX : HEADER_PX + PANEL_PX, :PANEL_PX] = panel(result.binaries[axis])
-    image[: HEADER_PX + PANEL_PX, PANEL_PX:right] = SEPARATOR_BGR
-    image[HEADER_PX : HEADER_PX + PANEL_PX, right:] = panel(baseline.axes[axis].reference)
-    _text(image, "this flight", 6, HEADER_PX - 6, LABEL_BGR)
-    _text(image, "baseline", right + 6, HEADER_PX - 6, LABEL_BGR)
-    verdict = score.verdict
-    line = f"axis {axis}: similarity {score.similarity:.3f} vs threshold {score.threshold:.3f} - {verdict}"
-    _text(image, line, 6, HEADER_PX + PANEL_PX + 18, VERDICT_BGR.get(verdict, LABEL_BGR))
+    image = np.full((HEIGHT_PX if caption else PAGE_HEIGHT_PX, WIDTH_PX, 3), 255, np.uint8)
+    rows = slice(HEADER_PX, HEADER_PX + PANEL_PX)
+    flight, reference = result.binaries[axis], baseline.axes[axis].reference
+    for i, (picture, label) in enumerate([(panel(flight), "this flight"), (panel(reference), "baseline"),
+                                          (difference(flight, reference), "difference")]):
+        left = i * (PANEL_PX + SEPARATOR_PX)
+        image[rows, left : left + PANEL_PX] = picture
+        if i:
+            image[: HEADER_PX + PANEL_PX, left - SEPARATOR_PX : left] = SEPARATOR_BGR
+        _text(image, label, left + 6, HEADER_PX - 6, LABEL_BGR)
+    if caption:
+        line = (f"axis {axis}: similarity {score.similarity:.3f} vs threshold {score.threshold:.3f} - "
+                f"{score.verdict}")
+        _text(image, line, 6, HEADER_PX + PANEL_PX + 18, VERDICT_BGR.get(score.verdict, LABEL_BGR))
     return image
 
 
-def render_axis_png(result: FlightResult, baseline: Baseline, axis: str) -> bytes:
+def render_axis_png(result: FlightResult, baseline: Baseline, axis: str, caption: bool = True) -> bytes:
     """The PNG bytes of render_axis, ready to store or serve."""
-    ok, buffer = cv2.imencode(".png", render_axis(result, baseline, axis))
+    ok, buffer = cv2.imencode(".png", render_axis(result, baseline, axis, caption))
     if not ok:
         raise AnalysisError(f"OpenCV could not encode the {axis} snowflake as PNG")
     return bytes(np.asarray(buffer).tobytes())

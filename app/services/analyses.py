@@ -1,6 +1,6 @@
 """Run one analysis job: read the kept log (or the features kept from it), find its airframe, score it
-against the active baseline, write the PNGs, and store the result with the job's completion in one
-short transaction."""
+against the active baseline, write the PNGs (and, when it read the log, the data of the flight page's
+plots), and store the result with the job's completion in one short transaction."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from app.analysis import ENGINE_VERSION
 from app.analysis.document import second_opinion_dict, suspect_rotor
 from app.analysis.pipeline import Baseline as EngineBaseline
 from app.analysis.pipeline import FlightResult, cut_of, features_for, preview, score_features
+from app.analysis.plot_data import plot_data
 from app.analysis.render import render_axis_png
 from app.analysis.stored import baseline_from_dict
 from app.config import Settings
@@ -25,7 +26,7 @@ from app.db.models import Airframe, Analysis, AxisResult, Baseline, FlightLog, J
 from app.errors import AnalysisError, LogFormatError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
-from app.services import airframes, jobs, kept_features
+from app.services import airframes, flight_plots, jobs, kept_features
 from app.store import blob_key, images_prefix, open_store
 
 log = logging.getLogger(__name__)
@@ -86,7 +87,7 @@ def _images(settings: Settings, log_id: int, result: FlightResult,
     keys = {}
     for axis in result.axes:
         keys[axis] = f"{images_prefix(log_id)}{tag}_{axis}.png"
-        store.put_bytes(keys[axis], render_axis_png(result, baseline, axis))
+        store.put_bytes(keys[axis], render_axis_png(result, baseline, axis, caption=False))  # the page has it
     return keys
 
 
@@ -133,7 +134,9 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
             return False
         log_id, sha256 = job.log_id, job.log.sha256
     features = kept_features.load(settings, log_id)
-    flight = _read(settings, sha256) if features is None else None
+    # the log is read only when something kept from it is missing: its features, or its page's plots
+    missing = features is None or not flight_plots.exists(settings, log_id)
+    flight = _read(settings, sha256) if missing else None
     found = _airframe(factory, log_id, flight)
     if found is None:
         return False  # deleted meanwhile
@@ -141,8 +144,11 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
     baseline = _engine_baseline(stored)
     if features is None or (baseline is not None and not features.fits(
             baseline.source, baseline.segment_samples, cut_of(baseline.config))):
-        features = features_for(flight or _read(settings, sha256), baseline)
+        flight = flight or _read(settings, sha256)
+        features = features_for(flight, baseline)
         kept_features.keep(settings, log_id, features)
+    if flight is not None:
+        flight_plots.keep(settings, log_id, plot_data(flight, features))
     result = score_features(features, baseline) if baseline is not None else preview(features)
     images = _images(settings, log_id, result, baseline) if baseline and result.axes else {}
     try:

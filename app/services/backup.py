@@ -62,6 +62,8 @@ def check(*, session: Session, settings: Settings) -> CheckReport:
     report.files_without_rows += [f"images/{name}" for name in sorted(folders) if name not in ids]
     report.files_without_rows += [key for key in store.keys("features/")
                                   if key.removeprefix("features/").removesuffix(".npz") not in ids]
+    report.files_without_rows += [key for key in store.keys("plots/")
+                                  if key.removeprefix("plots/").removesuffix(".json.gz") not in ids]
     local = [f"tmp/{p.name}" for p in settings.tmp_dir.iterdir()] if settings.tmp_dir.is_dir() else []
     report.leftovers = sorted({*local, *store.keys("tmp/")})
     return report

@@ -14,7 +14,7 @@ from app.db.engine import lock_blob
 from app.db.models import BaselineLog, FlightLog
 from app.errors import ConflictError, NotFoundError
 from app.services import audit
-from app.store import blob_key, features_key, images_prefix, leaving_key, open_store
+from app.store import blob_key, features_key, images_prefix, leaving_key, open_store, plots_key
 
 
 def delete_log(*, session: Session, settings: Settings, log_id: int, actor: str | None) -> str:
@@ -42,4 +42,5 @@ def delete_log(*, session: Session, settings: Settings, log_id: int, actor: str 
     store.delete(leaving)
     store.delete_prefix(images_prefix(log_id))
     store.delete(features_key(log_id))
+    store.delete(plots_key(log_id))
     return name

@@ -1,5 +1,6 @@
 """Where the service keeps its files: the logs (``blobs/<sha256>``), the PNG snowflakes
-(``images/<log id>/``) and each log's scoring features (``features/<log id>.npz``, a cache).
+(``images/<log id>/``), each log's scoring features (``features/<log id>.npz``) and the data of its
+page's plots (``plots/<log id>.json.gz``); the last two are caches, made again from the log.
 
 By default they live in the local data dir (``LocalStore``); with ``PROPWATCH_STORE_URL=s3://bucket/prefix``
 in an S3-compatible object store (``S3Store``), so that web servers and workers on other machines share
@@ -74,6 +75,10 @@ def blob_key(sha256: str) -> str:
 
 def features_key(log_id: int) -> str:
     return f"features/{log_id}.npz"
+
+
+def plots_key(log_id: int) -> str:
+    return f"plots/{log_id}.json.gz"
 
 
 def images_prefix(log_id: int) -> str:

@@ -8,6 +8,7 @@ writing one once another connection (a worker) has committed.
 
 from __future__ import annotations
 
+import gzip
 from functools import partial
 from typing import Annotated, Any
 from urllib.parse import quote
@@ -18,7 +19,7 @@ from fastapi.responses import StreamingResponse
 from app.db.engine import begin_write
 from app.db.models import Baseline
 from app.errors import NotFoundError
-from app.services import airframes, baselines, history, ingest, removal, reports
+from app.services import airframes, baselines, flight_plots, history, ingest, removal, reports
 from app.services.history import PAGE_FLIGHTS, AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES
 from app.store import blob_key, open_store
@@ -134,6 +135,21 @@ def get_snowflake(log_id: Id, axis: Axis, session: SessionDep, settings: Setting
     entry = history.flight(session=session, log_id=log_id)
     chunks, size = reports.snowflake(settings=settings, entry=entry, axis=axis)
     return StreamingResponse(chunks, media_type="image/png", headers={"Content-Length": str(size)})
+
+
+@router.get("/logs/{log_id}/plots", responses={200: {"content": {"application/json": {}}}, **NOT_FOUND})
+def get_plots(log_id: Id, request: Request, session: SessionDep, settings: SettingsDep,
+              _: ViewerDep) -> Response:
+    """What the flight page plots: accelerometer, vibration spectrum, VIBE, motor outputs, altitude, modes
+    and parameters (app.analysis.plot_data), gzipped when the client takes it."""
+    history.flight(session=session, log_id=log_id)  # 404 for a log that is not there
+    body = flight_plots.load_gzipped(settings, log_id)
+    if body is None:
+        raise NotFoundError(f"log {log_id} has no plots yet: they are made when a worker reads its log")
+    headers = {"Vary": "Accept-Encoding", "Cache-Control": "private, max-age=60"}
+    if "gzip" in request.headers.get("accept-encoding", ""):
+        return Response(body, media_type="application/json", headers=headers | {"Content-Encoding": "gzip"})
+    return Response(gzip.decompress(body), media_type="application/json", headers=headers)
 
 
 @router.get("/logs/{log_id}/file", response_class=StreamingResponse,

@@ -13,7 +13,7 @@ from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
 from app.analysis import ENGINE_VERSION
-from app.analysis.render import HEIGHT_PX, WIDTH_PX
+from app.analysis.render import PAGE_HEIGHT_PX, WIDTH_PX
 from app.db.engine import begin_write
 from app.errors import AuthError, ForbiddenError
 from app.services import accounts, history, logins, users
@@ -131,9 +131,11 @@ def flight(request: Request, session: SessionDep, principal: ViewerDep, log_id: 
     baseline_id = entry.analysis.baseline_id if entry.analysis is not None else None
     refresh_s = REFRESH_S if entry.status in ACTIVE else None
     baseline = history.baseline(session=session, baseline_id=baseline_id)
+    windows = [[w["start_s"], w["end_s"]] for w in entry.analysis.hover_windows] if entry.analysis else []
     return page(request, "flight.html", principal, entry=entry, refresh_s=refresh_s, baseline=baseline,
+                windows=windows,
                 advice=advise(entry.analysis, baseline) if entry.status == "done" else None,
-                png_width=WIDTH_PX, png_height=HEIGHT_PX)
+                png_width=WIDTH_PX, png_height=PAGE_HEIGHT_PX)
 
 
 router.include_router(pages_maintain.router)

@@ -11,9 +11,13 @@ import pytest
 
 from app.analysis.pipeline import Baseline, FlightResult, build_baseline
 from app.analysis.render import (
+    BOTH_BGR,
     DOT_GREY,
     HEADER_PX,
     HEIGHT_PX,
+    ONLY_BASELINE_BGR,
+    ONLY_FLIGHT_BGR,
+    PAGE_HEIGHT_PX,
     PANEL_PX,
     SEPARATOR_PX,
     WIDTH_PX,
@@ -56,18 +60,34 @@ def _expected_panel(binary: U8) -> U8:
     return np.where(np.kron(binary, np.ones((scale, scale), np.uint8)) > 0, DOT_GREY, 255).astype(np.uint8)
 
 
-def test_png_shows_the_flight_left_and_the_baseline_right(baseline: Baseline) -> None:
+def test_png_shows_the_flight_the_baseline_and_their_difference(baseline: Baseline) -> None:
     px = baseline.config.sdp.image_px
     flight = _flight(px)
     image = _decode(render_axis_png(flight, baseline, "z"))
-    assert image.shape == (HEIGHT_PX, WIDTH_PX, 3) and WIDTH_PX == 2 * PANEL_PX + SEPARATOR_PX
+    assert image.shape == (HEIGHT_PX, WIDTH_PX, 3) and WIDTH_PX == 3 * PANEL_PX + 2 * SEPARATOR_PX
     rows = slice(HEADER_PX, HEADER_PX + PANEL_PX)
-    left = image[rows, :PANEL_PX]
-    right = image[rows, PANEL_PX + SEPARATOR_PX :]
-    assert np.array_equal(left, np.repeat(_expected_panel(flight.binaries["z"])[:, :, None], 3, axis=2))
-    assert np.array_equal(right[:, :, 0], _expected_panel(baseline.axes["z"].reference))
-    separator = image[rows, PANEL_PX : PANEL_PX + SEPARATOR_PX]
-    assert np.all(separator < 255) and np.all(separator > DOT_GREY)
+    step = PANEL_PX + SEPARATOR_PX
+    left, middle, right = (image[rows, i * step : i * step + PANEL_PX] for i in range(3))
+    mine, theirs = _expected_panel(flight.binaries["z"]), _expected_panel(baseline.axes["z"].reference)
+    assert np.array_equal(left, np.repeat(mine[:, :, None], 3, axis=2))
+    assert np.array_equal(middle[:, :, 0], theirs)
+    dot_mine, dot_theirs = mine == DOT_GREY, theirs == DOT_GREY
+    expected = np.full((PANEL_PX, PANEL_PX, 3), 255, np.uint8)
+    expected[dot_mine & dot_theirs] = BOTH_BGR
+    expected[dot_mine & ~dot_theirs] = ONLY_FLIGHT_BGR
+    expected[~dot_mine & dot_theirs] = ONLY_BASELINE_BGR
+    assert np.array_equal(right, expected)
+    assert (dot_mine & ~dot_theirs).any() and (~dot_mine & dot_theirs).any()  # both kinds are shown
+    for i in (1, 2):
+        separator = image[rows, i * step - SEPARATOR_PX : i * step]
+        assert np.all(separator < 255) and np.all(separator > DOT_GREY)
+
+
+def test_the_page_picture_leaves_the_caption_to_the_page(baseline: Baseline) -> None:
+    flight = _flight(baseline.config.sdp.image_px)
+    bare = _decode(render_axis_png(flight, baseline, "z", caption=False))
+    assert bare.shape == (PAGE_HEIGHT_PX, WIDTH_PX, 3)
+    assert np.array_equal(bare, _decode(render_axis_png(flight, baseline, "z"))[:PAGE_HEIGHT_PX])
 
 
 def test_verdict_colours_the_score_line(baseline: Baseline) -> None:

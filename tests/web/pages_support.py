@@ -28,6 +28,11 @@ def one(doc: BeautifulSoup | Tag, selector: str) -> Tag:
     return found[0]
 
 
+def foreign_scripts(doc: BeautifulSoup | Tag) -> list[Tag]:
+    """Scripts that are not the app's own files: inline ones, or from anywhere but /static/."""
+    return [s for s in doc.select("script") if not str(s.get("src", "")).startswith("/static/") or s.string]
+
+
 def text(doc: BeautifulSoup | Tag, selector: str) -> str:
     return " ".join(one(doc, selector).get_text(" ", strip=True).split())
 

@@ -23,6 +23,9 @@ from tests.web.test_browser import GOOD, baseline_from, chromium
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts" / "layout"
 WIDTHS = (390, 1366)
+# a flight page's plots load after the page: judged once they are drawn or said to be missing
+PLOTS_SETTLED = """() => { const s = document.getElementById('plots-status');
+                           return !s || s.hidden || !s.textContent.startsWith('Loading'); }"""
 CUT = "propcut/25_mm_cut_hover_1.BIN"
 OCTO = "octo/octo_healthy_02.BIN"
 
@@ -81,11 +84,26 @@ def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_request
                 for name, path in pages.items():
                     page.goto(f"{server.url}{path}")
                     page.wait_for_load_state("load")
+                    page.wait_for_function(PLOTS_SETTLED)
                     problems += _check(page, f"{name}@{width}", width, errors, outside)
+                    if name == "flight":
+                        problems += _flight_plots(page, f"{name}@{width}")
                 context.close()
         finally:
             browser.close()
     assert problems == [], "\n".join(problems)
+
+
+def _flight_plots(page: Page, label: str) -> list[str]:
+    """The damaged flight's plots: drawn, zoomable charts, its spectrum beside the baseline's."""
+    drawn = page.eval_on_selector_all("#plots figure.plot:not([hidden]) canvas", "c => c.length")
+    legend = page.inner_text("#plot-spectrum .u-legend")
+    found = [] if drawn >= 5 else [f"{label}: {drawn} plots drawn"]
+    if "z baseline" not in legend:
+        found.append(f"{label}: the spectrum has no baseline ({legend!r})")
+    if not page.is_visible("#mode-strip .mode"):
+        found.append(f"{label}: no flight-mode strip")
+    return found
 
 
 def _check(page: Page, label: str, width: int, errors: list[str], outside: list[str]) -> list[str]:
@@ -132,5 +150,34 @@ def test_deleting_a_log_asks_first_and_every_page_names_its_icon(server: Server)
             page.wait_for_url(f"{server.url}/")
             with server.factory() as session:
                 assert session.get(FlightLog, log_id) is None
+        finally:
+            browser.close()
+
+
+@pytest.mark.realdata
+def test_a_flight_prints_as_a_report_without_the_controls(server: Server) -> None:
+    executable = chromium()
+    baseline_from(server, realdata_path(GOOD))
+    cut = _ingest(server, realdata_path(CUT).read_bytes(), Path(CUT).name)
+    run_jobs(server)
+    server.user("ada", "admin")
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=executable)
+        try:
+            page = browser.new_page(viewport={"width": 1366, "height": 900})
+            page.add_init_script("window.print = () => { window.printed = (window.printed || 0) + 1; };")
+            _log_in(page, server, "ada")
+            page.goto(f"{server.url}/flights/{cut}")
+            page.wait_for_function(PLOTS_SETTLED)
+            page.click("button[data-print]")
+            assert page.evaluate("window.printed") == 1
+            page.emulate_media(media="print")
+            assert page.is_visible("#advice") and page.is_visible("#plot-spectrum canvas")
+            for control in ("header.top nav", "#delete-log", "button[data-print]"):
+                assert not page.is_visible(control), control
+            pdf = page.pdf(format="A4")
+            assert pdf.startswith(b"%PDF") and len(pdf) > 50_000
+            ARTIFACTS.mkdir(parents=True, exist_ok=True)
+            (ARTIFACTS / "flight-report.pdf").write_bytes(pdf)
         finally:
             browser.close()

@@ -23,6 +23,7 @@ from tests.web.pages_support import (
     PNG_MAGIC,
     Browsers,
     csrf_of,
+    foreign_scripts,
     logged_in,
     one,
     page_csrf,
@@ -78,7 +79,7 @@ def test_a_baseline_set_on_the_page_flags_a_cut_prop(any_server: Server,
     assert run_jobs(any_server) == 2
 
     after = soup(crew.get(airframe))
-    assert not after.select("#no-baseline") and not after.select("script")
+    assert not after.select("#no-baseline") and not foreign_scripts(after)
     baseline = one(after, "table.baselines tr.active")
     assert text(baseline, ".active-mark") == "active" and text(baseline, ".note") == NOTE
     assert [a.get_text() for a in baseline.select(".sources a")] == [good.name]
@@ -134,7 +135,7 @@ def test_the_upload_form_works_without_javascript(server: Server, browsers: Brow
     form = one(page, "#upload-form")
     assert form["method"] == "post" and form["action"] == "/upload"
     assert form["enctype"] == "multipart/form-data" and one(form, "input[type=file]").has_attr("multiple")
-    assert one(page, "script")["src"].startswith("/static/upload.js?v=")
+    assert one(page, "script[src^=\"/static/upload.js?v=\"]")
 
     log = sim_log()
     sent = upload_form(crew, ("hover.bin", log), airframe="Hexa 7")
@@ -219,7 +220,7 @@ def test_names_from_the_database_render_as_text(server: Server, browsers: Browse
         answer = crew.get(path)
         assert answer.status_code == 200, path
         page = soup(answer)
-        assert not page.select("script") and not page.select("b") and not page.select("img"), path
+        assert not foreign_scripts(page) and not page.select("b") and not page.select("img"), path
         assert not [t for t in page.find_all(True) if t.has_attr("onerror")], path
         assert HOSTILE in page.get_text() or "<script>alert(2)</script>.bin" in page.get_text(), path
     assert text(soup(crew.get(f"/airframes/{airframe_id}")), "h1.airframe-name") == " ".join(HOSTILE.split())
@@ -231,7 +232,7 @@ def test_a_hostile_file_name_arrives_sanitized_and_escaped(server: Server, brows
     crew = logged_in(server, browsers, "maintainer")
     assert upload_form(crew, ('"><img src=x onerror=alert(1)>.bin', sim_log())).status_code == 303
     page = soup(crew.get("/flights/1"))
-    assert not page.select("img") and not page.select("script")
+    assert not page.select("img") and not foreign_scripts(page)
     assert "<" not in text(page, "#metadata dd.file")
 
 

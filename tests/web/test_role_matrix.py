@@ -29,6 +29,7 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/airframes/{airframe_id}/history"): "viewer", ("GET", "/api/v1/logs/{log_id}"): "viewer",
     ("GET", "/api/v1/logs/{log_id}/file"): "viewer",
     ("GET", "/api/v1/logs/{log_id}/snowflakes/{axis}.png"): "viewer",
+    ("GET", "/api/v1/logs/{log_id}/plots"): "viewer",
     ("GET", "/upload"): "maintainer", ("POST", "/upload"): "maintainer",
     ("POST", "/api/v1/logs"): "maintainer",
     ("DELETE", "/api/v1/logs/{log_id}"): "maintainer", ("POST", "/flights/{log_id}/delete"): "maintainer",

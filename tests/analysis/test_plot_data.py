@@ -1,0 +1,57 @@
+"""The flight page's plot data: envelopes keep every peak, the spectrum finds a line where it is, and real
+logs of every format give the plots they can."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from app.analysis.pipeline import features_for
+from app.analysis.plot_data import MAX_BINS, MAX_POINTS, envelope, plot_data, spectrum
+from app.logs import read_log
+from tests.conftest import realdata_path
+
+
+def test_an_envelope_keeps_the_extremes_of_every_bucket() -> None:
+    t = np.arange(100_000) / 400.0
+    values = np.sin(t)
+    values[54_321] = 9.0  # one spike
+    times, low, high = envelope(t, values, points=1000)
+    assert times.size == low.size == high.size == 1000
+    assert high.max() == 9.0 and low.min() == pytest.approx(-1.0, abs=1e-6)
+    short_t, short_low, short_high = envelope(t[:500], values[:500], points=1000)
+    assert short_t.size == 500 and short_low is short_high  # few samples: all of them, once
+
+
+def test_the_spectrum_puts_a_line_at_its_frequency() -> None:
+    rate = 400.0
+    t = np.arange(40 * 800) / rate
+    signal = 0.5 * np.sin(2 * np.pi * 96.0 * t) + np.random.default_rng(1).normal(0, 0.05, t.size)
+    freqs, density = spectrum(signal.reshape(40, 800), rate)
+    assert freqs.size <= MAX_BINS
+    assert freqs[np.argmax(density)] == pytest.approx(96.0, abs=1.0)
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize(("name", "expected"), [
+    ("propcut/25_mm_cut_hover_1.BIN", {"accel", "spectrum", "vibe", "motors", "altitude"}),
+    ("octo/octo_healthy_02.BIN", {"accel", "spectrum", "vibe"}),
+    ("ulog/13.ulg", {"accel", "spectrum"}),
+    ("tlog/mission1_2018-09-17_16-44-06.tlog", {"accel", "vibe", "motors", "altitude"}),  # 1 Hz: no spectrum
+])
+def test_real_logs_give_the_plots_they_hold(name: str, expected: set[str]) -> None:
+    log = read_log(realdata_path(name))
+    data = plot_data(log, features_for(log, None))
+    json.dumps(data, allow_nan=False)  # what the store keeps
+    held = {k for k in ("accel", "spectrum", "vibe", "motors", "altitude") if data[k] is not None}
+    assert held == expected
+    accel = data["accel"]
+    assert len(accel["x"]["t"]) <= MAX_POINTS and len(accel["x"]["min"]) == len(accel["x"]["t"])
+    z = accel["z"]
+    middle = (np.array(z["min"]) + np.array(z.get("max", z["min"]))) / 2
+    assert abs(float(np.median(middle))) < 5.0  # about its median: gravity (9.8) left out
+    if data["motors"] is not None and name.startswith("propcut"):
+        assert data["motors"]["channels"] == ["motor 1", "motor 2", "motor 3", "motor 4"]  # a quad of 14
+    assert len(data["params"]) > 10 or name.startswith("tlog")
