@@ -19,7 +19,7 @@ from app.errors import AuthError, ForbiddenError
 from app.services import accounts, history, logins, users
 from app.web import pages_admin, pages_maintain
 from app.web.advice import advise
-from app.web.chart import similarity_chart
+from app.web.chart import chart_data
 from app.web.deps import (
     CSRF_FIELD,
     LOGIN_KEY,
@@ -120,7 +120,7 @@ def airframe(request: Request, session: SessionDep, principal: ViewerDep, airfra
              before: Annotated[str | None, Query(max_length=200)] = None) -> Response:
     record = history.history(session=session, airframe_id=airframe_id, before=before)
     others = [(i, n) for i, n in history.airframe_names(session=session) if i != airframe_id]
-    return page(request, "airframe.html", principal, history=record, chart=similarity_chart(record),
+    return page(request, "airframe.html", principal, history=record, chart=chart_data(record),
                 has_active=any(b.active for b in record.baselines), engine_version=ENGINE_VERSION,
                 candidates=[f for f in record.flights if f.status == "done"], others=others)
 

@@ -7,6 +7,7 @@ logs), a truncated log that cannot be read, and the octocopter's hand-flown flig
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -88,6 +89,8 @@ def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_request
                     problems += _check(page, f"{name}@{width}", width, errors, outside)
                     if name == "flight":
                         problems += _flight_plots(page, f"{name}@{width}")
+                    if name == "airframe":
+                        problems += _history_chart(page, server, f"{name}@{width}")
                 context.close()
         finally:
             browser.close()
@@ -104,6 +107,21 @@ def _flight_plots(page: Page, label: str) -> list[str]:
     if not page.is_visible("#mode-strip .mode"):
         found.append(f"{label}: no flight-mode strip")
     return found
+
+
+def _history_chart(page: Page, server: Server, label: str) -> list[str]:
+    """The airframe's chart: drawn, and a click on a flight's point opens that flight."""
+    page.wait_for_selector("#history-chart[data-drawn=true] canvas")
+    flights = json.loads(page.get_attribute("#history-chart", "data-chart") or "{}")["flights"]
+    box = page.locator("#history-chart .u-over").bounding_box()
+    assert box is not None
+    # the newest flight is the rightmost point: its x is at the last of the evenly spaced flights
+    x = box["x"] + box["width"] * (len(flights) - 0.5) / len(flights)
+    page.mouse.move(x, box["y"] + box["height"] / 2)
+    page.mouse.click(x, box["y"] + box["height"] / 2)
+    page.wait_for_url(f"{server.url}/flights/*")
+    opened = page.url.removeprefix(server.url)
+    return [] if opened == flights[-1]["href"] else [f"{label}: the chart's newest point opened {opened}"]
 
 
 def _check(page: Page, label: str, width: int, errors: list[str], outside: list[str]) -> list[str]:

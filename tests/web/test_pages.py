@@ -4,6 +4,7 @@ and the real worker: structure, not whole HTML strings."""
 from __future__ import annotations
 
 import hashlib
+import json
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -91,11 +92,10 @@ def test_a_baseline_set_on_the_page_flags_a_cut_prop(any_server: Server,
         cells = r.select("td.axis")
         assert [c["data-axis"] for c in cells] == ["x", "y", "z"]
         assert all(c.select_one(".sim") and c.select_one(".vs") for c in cells)
-    svg = one(after, "#chart svg")
-    assert [g["data-axis"] for g in svg.select("g.series")] == ["x", "y", "z"]
-    assert all(len(g.select("a g.point")) == 2 and g.select_one("polyline.threshold")
-               for g in svg.select("g.series"))
-    assert text(svg, ".baseline-marker text") == "baseline 1 (active)"
+    chart = json.loads(str(one(after, "#history-chart")["data-chart"]))
+    assert [f["file"] for f in chart["flights"]] == [good.name, cut.name]  # oldest first
+    assert all(f[a] is not None and f[f"{a}_threshold"] is not None for f in chart["flights"] for a in "xyz")
+    assert [b["label"] for b in chart["baselines"]] == ["baseline 1 (active)"]
 
     cut_id = str(rows[cut.name]["data-log-id"])
     flight = soup(crew.get(f"/flights/{cut_id}"))

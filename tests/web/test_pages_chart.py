@@ -1,4 +1,5 @@
-"""The geometry of the airframe page's similarity chart, from stored rows (no database, no server)."""
+"""The data of the airframe page's similarity chart, from stored rows (no database, no server); the
+browser drawing it is in tests/web/test_layout.py."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from datetime import UTC, datetime, timedelta
 
 from app.db.models import Airframe, Analysis, AxisResult, Baseline, BaselineLog, FlightLog
 from app.services.history import AirframeHistory, FlightEntry
-from app.web.chart import HEIGHT, LEFT, RIGHT, TOP, WIDTH, similarity_chart
+from app.web.chart import chart_data
 
 START = datetime(2024, 5, 1, 9, 0, tzinfo=UTC)
 
@@ -33,36 +34,28 @@ def history(flights: list[FlightEntry], baselines: list[Baseline]) -> AirframeHi
                            baselines)
 
 
-def test_flights_are_spaced_evenly_in_time_order_and_unscored_ones_left_out() -> None:
-    chart = similarity_chart(history([flight(1, 0, 0.9), flight(2, 1, 0.85), flight(3, 90, 0.5),
-                                      flight(4, 91, None)], []))
-    z = next(s for s in chart.series if s.axis == "z")
-    xs = [p.x for p in z.points]
-    assert xs == sorted(xs) and len(xs) == 3
-    assert abs((xs[1] - xs[0]) - (xs[2] - xs[1])) < 1e-9  # a 90-day gap takes no more room than a day
-    assert LEFT < xs[0] and xs[-1] < WIDTH - RIGHT
-    assert [p.href for p in z.points] == ["/flights/1", "/flights/2", "/flights/3"]
-    assert z.points[2].y > z.points[0].y  # lower similarity is lower on the chart
-    assert "z: 0.500 (threshold 0.600), fault, f3.bin" in z.points[2].label
-    assert len(z.threshold_points.split()) == 3
-    assert [t.label for t in chart.x_ticks] == ["2024-05-01", "2024-05-02", "2024-07-30"]
+def test_scored_flights_come_oldest_first_with_their_verdict_link_and_thresholds() -> None:
+    data = chart_data(history([flight(1, 0, 0.9), flight(2, 1, 0.85), flight(3, 90, 0.5),
+                               flight(4, 91, None)], []))
+    flights = data["flights"]
+    assert [f["href"] for f in flights] == ["/flights/1", "/flights/2", "/flights/3"]  # unscored left out
+    assert [f["verdict"] for f in flights] == ["healthy", "healthy", "fault"]
+    assert flights[2] | {} == {"href": "/flights/3", "file": "f3.bin", "when": "2024-07-30 09:00 UTC",
+                              "verdict": "fault", "x": 0.9, "y": 0.8, "z": 0.5, "x_threshold": 0.6,
+                              "y_threshold": 0.6, "z_threshold": 0.6}
 
 
-def test_a_baseline_is_marked_at_the_newest_flight_it_was_made_from() -> None:
+def test_a_baseline_sits_at_the_newest_flight_it_was_made_from() -> None:
     flights = [flight(1, 0, 0.9), flight(2, 1, 0.9), flight(3, 2, 0.5)]
-    chart = similarity_chart(history(flights, [baseline(2, [1, 2], True), baseline(1, [1], False)]))
-    x_of = {p.href: p.x for p in chart.series[0].points}
-    assert [(m.x, m.label) for m in chart.baselines] == [(x_of["/flights/1"], "baseline 1"),
-                                                         (x_of["/flights/2"], "baseline 2 (active)")]
+    made = [baseline(2, [1, 2], True), baseline(1, [1], False), baseline(3, [9], False)]
+    data = chart_data(history(flights, made))
+    # baseline 3 was made from a flight not on this page: placed by its date, here after them all
+    assert data["baselines"] == [{"at": 0.0, "label": "baseline 1"},
+                                 {"at": 1.0, "label": "baseline 2 (active)"},
+                                 {"at": 2.0, "label": "baseline 3"}]
 
 
-def test_one_flight_sits_in_the_middle_and_similarity_stays_in_the_plot() -> None:
-    chart = similarity_chart(history([flight(1, 0, 1.7)], []))
-    point = chart.series[2].points[0]
-    assert point.x == (LEFT + WIDTH - RIGHT) / 2 and point.y == TOP
-    assert len(chart.x_ticks) == 1 and chart.height == HEIGHT
-
-
-def test_no_scored_flight_gives_an_empty_chart() -> None:
-    assert similarity_chart(history([flight(1, 0, None)], [])).empty
-    assert similarity_chart(history([], [])).empty
+def test_no_scored_flight_gives_no_chart() -> None:
+    empty = {"flights": [], "baselines": []}
+    assert chart_data(history([flight(1, 0, None)], [baseline(1, [1], True)])) == empty
+    assert chart_data(history([], [])) == empty
