@@ -1,6 +1,7 @@
 // An airframe's similarity chart (uPlot, static/vendor/uplot): per axis the similarity of each flight
 // shown, a point per flight coloured by its verdict (click it to open the flight), the thresholds
-// dashed, each baseline as a vertical line. Data: the figure's data-chart (app.web.chart.chart_data).
+// dashed, each baseline as a dotted vertical line, each maintenance event as a purple one.
+// Data: the figure's data-chart (app.web.chart.chart_data).
 (function () {
   "use strict";
   var figure = document.getElementById("history-chart");
@@ -66,6 +67,23 @@
       ctx.fillRect(left - 2, top - 11 * devicePixelRatio, width + 4, 14 * devicePixelRatio);
       ctx.fillStyle = "#111827";
       ctx.fillText(b.label, left, top);
+    });
+    (chart.events || []).forEach(function (e) {
+      var x = u.valToPos(e.at, "x", true);
+      if (x < u.bbox.left || x > u.bbox.left + u.bbox.width) return;
+      ctx.strokeStyle = "#7c3aed";
+      ctx.lineWidth = 2 * devicePixelRatio;
+      ctx.beginPath();
+      ctx.moveTo(x, u.bbox.top);
+      ctx.lineTo(x, u.bbox.top + u.bbox.height);
+      ctx.stroke();
+      var label = e.label, width = ctx.measureText(label).width, pad = 4 * devicePixelRatio;
+      var left = x + pad + width > u.bbox.left + u.bbox.width ? x - pad - width : x + pad;
+      var top = u.bbox.top + u.bbox.height - 6 * devicePixelRatio;
+      ctx.fillStyle = "rgba(255,255,255,0.85)";
+      ctx.fillRect(left - 2, top - 11 * devicePixelRatio, width + 4, 14 * devicePixelRatio);
+      ctx.fillStyle = "#5b21b6";
+      ctx.fillText(label, left, top);
     });
     ctx.restore();
   }

@@ -174,6 +174,24 @@ class Baseline(Base):
     sources: Mapped[list[BaselineLog]] = relationship(cascade="all, delete-orphan")
 
 
+class MaintenanceEvent(Base):
+    """What a crew did to an airframe. A propeller or motor change retires its baseline: the vibration
+    it describes is gone, and the next healthy flights make the new one."""
+
+    __tablename__ = "maintenance_events"
+    __table_args__ = (Index("ix_maintenance_airframe_done", "airframe_id", "done_at", "id"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    airframe_id: Mapped[int] = mapped_column(ForeignKey("airframes.id", ondelete="CASCADE"))
+    kind: Mapped[str] = mapped_column(String(16))  # propeller | motor | inspection | other
+    rotor: Mapped[int | None]  # the motor number it concerns, when one
+    note: Mapped[str] = mapped_column(Text, default="")
+    done_at: Mapped[datetime] = mapped_column(default=utcnow)
+    created_by: Mapped[str | None] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    retired_baseline_id: Mapped[int | None] = mapped_column(ForeignKey("baselines.id", ondelete="SET NULL"))
+
+
 class BaselineLog(Base):
     __tablename__ = "baseline_logs"
 

@@ -26,7 +26,7 @@ from app.db.models import Airframe, Analysis, AxisResult, Baseline, FlightLog, J
 from app.errors import AnalysisError, LogFormatError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
-from app.services import airframes, flight_plots, jobs, kept_features
+from app.services import airframes, flight_plots, jobs, kept_features, maintenance
 from app.store import blob_key, images_prefix, open_store
 
 log = logging.getLogger(__name__)
@@ -105,9 +105,10 @@ def _read(settings: Settings, sha256: str) -> ParsedLog:
 
 
 def _airframe(factory: sessionmaker[Session], log_id: int,
-              flight: ParsedLog | None) -> tuple[int | None, Baseline | None] | None:
-    """The log's airframe (found from the flight when it is read for the first time) and its active
-    baseline; None when the log was deleted meanwhile."""
+              flight: ParsedLog | None) -> tuple[int | None, Baseline | None, str | None] | None:
+    """The log's airframe (found from the flight when it is read for the first time), its active
+    baseline, and without one the propeller or motor change that retired the last (in words); None
+    when the log was deleted meanwhile."""
     with factory() as session:
         begin_write(session)  # reads the log and its airframe, then writes them
         row = session.get(FlightLog, log_id)
@@ -116,9 +117,12 @@ def _airframe(factory: sessionmaker[Session], log_id: int,
         if flight is not None:
             _identify(session, row, flight)
         stored = _active_baseline(session, row.airframe_id)
-        airframe_id = row.airframe_id
+        airframe_id, retired_by = row.airframe_id, None
+        if stored is None and airframe_id is not None:
+            change = maintenance.last_change(session=session, airframe_id=airframe_id)
+            retired_by = maintenance.describe(change) if change and change.retired_baseline_id else None
         session.commit()  # the airframe is kept even when its baseline is refused below
-    return airframe_id, stored
+    return airframe_id, stored, retired_by
 
 
 def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, worker: str) -> bool:
@@ -140,7 +144,7 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
     found = _airframe(factory, log_id, flight)
     if found is None:
         return False  # deleted meanwhile
-    airframe_id, stored = found
+    airframe_id, stored, retired_by = found
     baseline = _engine_baseline(stored)
     if features is None or (baseline is not None and not features.fits(
             baseline.source, baseline.segment_samples, cut_of(baseline.config))):
@@ -152,7 +156,7 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
     result = score_features(features, baseline) if baseline is not None else preview(features)
     images = _images(settings, log_id, result, baseline) if baseline and result.axes else {}
     try:
-        analysis = _analysis_row(log_id, stored, baseline, result, airframe_id, images)
+        analysis = _analysis_row(log_id, stored, baseline, result, airframe_id, images, retired_by)
     except Exception:
         _remove(settings, images)
         raise
@@ -171,7 +175,7 @@ def _remove(settings: Settings, images: dict[str, str]) -> None:
         open_store(settings).delete(key)
 
 
-def _unscored_reason(result: FlightResult, airframe_id: int | None) -> str:
+def _unscored_reason(result: FlightResult, airframe_id: int | None, retired_by: str | None) -> str:
     """Why a flight with no baseline to score against has no verdict: what the flight itself lacks comes
     first (no baseline would help), then what the airframe lacks."""
     if result.reason:
@@ -179,8 +183,12 @@ def _unscored_reason(result: FlightResult, airframe_id: int | None) -> str:
     if airframe_id is None:
         return "the log names no flight controller board and no airframe was given at upload"
     used = result.evidence.used_s if result.evidence is not None else 0.0
-    return (f"the airframe has no baseline yet: mark healthy flights as its baseline (this flight holds "
-            f"{used:.0f} s of steady flight, enough to be one of them if its propellers were healthy)")
+    fit = (f"this flight holds {used:.0f} s of steady flight, enough to be one of them if its propellers "
+           "are healthy")
+    if retired_by is not None:
+        return (f"{retired_by}: the old baseline no longer applies; mark healthy flights flown since as the "
+                f"new baseline ({fit})")
+    return f"the airframe has no baseline yet: mark healthy flights as its baseline ({fit})"
 
 
 def _details(result: FlightResult) -> dict[str, Any]:
@@ -198,11 +206,13 @@ def _details(result: FlightResult) -> dict[str, Any]:
 
 
 def _analysis_row(log_id: int, stored: Baseline | None, baseline: EngineBaseline | None,
-                  result: FlightResult, airframe_id: int | None, images: dict[str, str]) -> Analysis:
+                  result: FlightResult, airframe_id: int | None, images: dict[str, str],
+                  retired_by: str | None = None) -> Analysis:
     windows = [{"start_s": w.start_s, "end_s": w.end_s, "reason": w.reason} for w in result.windows]
     if baseline is None:
         return Analysis(log_id=log_id, baseline_id=None, engine_version=ENGINE_VERSION, params={},
-                        status="no_baseline", verdict="unknown", reason=_unscored_reason(result, airframe_id),
+                        status="no_baseline", verdict="unknown",
+                        reason=_unscored_reason(result, airframe_id, retired_by),
                         stream=None, hover_windows=windows, details=_details(result))
     row = Analysis(log_id=log_id, baseline_id=stored.id if stored else None, engine_version=ENGINE_VERSION,
                    params=baseline.config.as_dict(),

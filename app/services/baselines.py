@@ -18,7 +18,7 @@ from app.db.models import Airframe, Baseline, BaselineLog, FlightLog, Job
 from app.errors import InputError, LogFormatError, NotFoundError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
-from app.services import audit, jobs, kept_features
+from app.services import audit, jobs, kept_features, maintenance
 from app.store import blob_key, open_store
 
 MAX_NOTE_CHARS = 500
@@ -75,6 +75,11 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
         raise InputError("a baseline needs at least one flight")
     if len(note) > MAX_NOTE_CHARS:
         raise InputError(f"the note is longer than {MAX_NOTE_CHARS} characters")
+    change = maintenance.last_change(session=session, airframe_id=airframe.id)
+    older = [r.id for r in rows if change is not None and r.flown_at < change.done_at]
+    if change is not None and older:
+        raise InputError(f"log {older[0]} was flown before the {maintenance.describe(change)}: a baseline "
+                         "is made from healthy flights flown since")
     session.commit()  # the baseline is built outside any transaction
     engine = _from_kept(settings, rows) or build_baseline(_read(settings, rows))
     described = baseline_dict(engine)
@@ -83,6 +88,7 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
     # airframe merged into another, while the baseline was built
     begin_write(session)
     airframe, rows = _flights(session, airframe_id, ids)
+    change = maintenance.last_change(session=session, airframe_id=airframe.id)
     session.execute(update(Baseline).where(Baseline.airframe_id == airframe.id, Baseline.active)
                     .values(active=False))
     stored = Baseline(airframe_id=airframe.id, note=note.strip(), created_by=actor, active=True,
@@ -90,8 +96,11 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
                       reference=baseline_to_dict(engine), details={"strength": strength})
     stored.sources = [BaselineLog(log_id=r.id) for r in rows]
     session.add(stored)
-    # a running job may still score against the old baseline: only a queued one is up to date
+    # a running job may still score against the old baseline: only a queued one is up to date. Flights
+    # before the last propeller or motor change keep their verdicts: they flew other propellers.
     flights = select(FlightLog.id).where(FlightLog.airframe_id == airframe.id)
+    if change is not None:
+        flights = flights.where(FlightLog.flown_at >= change.done_at)
     queued = set(session.scalars(select(Job.log_id).where(Job.status == "queued", Job.log_id.in_(flights))))
     for log_id in session.scalars(flights):
         if log_id not in queued:

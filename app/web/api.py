@@ -17,9 +17,9 @@ from fastapi import APIRouter, Depends, File, Form, Query, Request, Response, Up
 from fastapi.responses import StreamingResponse
 
 from app.db.engine import begin_write
-from app.db.models import Baseline
+from app.db.models import Baseline, MaintenanceEvent
 from app.errors import NotFoundError
-from app.services import airframes, baselines, flight_plots, history, ingest, removal, reports
+from app.services import airframes, baselines, flight_plots, history, ingest, maintenance, removal, reports
 from app.services.history import PAGE_FLIGHTS, AirframeHistory, AirframeSummary, FlightEntry
 from app.storage import CHUNK_BYTES
 from app.store import blob_key, open_store
@@ -37,6 +37,9 @@ from app.web.schemas import (
     FlightRow,
     LogDetail,
     LogRef,
+    MaintenanceIn,
+    MaintenanceOut,
+    MaintenancePage,
     MergeIn,
     RenameIn,
     problem,
@@ -205,6 +208,36 @@ def set_baseline(airframe_id: Id, body: BaselineIn, session: SessionDep, setting
     return BaselineOut.model_validate({**_baseline_event(stored).model_dump(),
                                        "airframe_id": stored.airframe_id, "axes": stored.stats,
                                        "strength": stored.details.get("strength")})
+
+
+def _event(event: MaintenanceEvent) -> MaintenanceOut:
+    return MaintenanceOut(id=event.id, airframe_id=event.airframe_id, kind=event.kind, rotor=event.rotor,
+                          note=event.note, done_at=event.done_at, created_by=event.created_by,
+                          created_at=event.created_at, retired_baseline_id=event.retired_baseline_id,
+                          text=maintenance.describe(event))
+
+
+@router.post("/airframes/{airframe_id}/events", status_code=201, responses={
+    **NOT_FOUND, 400: problem("a kind, motor number, note or date that cannot be kept")})
+def record_maintenance(airframe_id: Id, body: MaintenanceIn, session: SessionDep,
+                       principal: MaintainerDep) -> MaintenanceOut:
+    """Record work done on the airframe; a propeller or motor change retires its active baseline."""
+    begin_write(session)
+    event = maintenance.record(session=session, airframe_id=airframe_id, kind=body.kind, rotor=body.rotor,
+                               note=body.note, done_at=body.done_at, actor=principal.name)
+    return _event(event)
+
+
+@router.get("/airframes/{airframe_id}/events", responses=NOT_FOUND)
+def list_maintenance(
+        airframe_id: Id, session: SessionDep, _: ViewerDep,
+        before: Annotated[int | None, Query(ge=1, description="an event id: the events before it")] = None,
+        limit: Annotated[int, Query(ge=1, le=100)] = maintenance.PAGE_EVENTS) -> MaintenancePage:
+    """The airframe's maintenance log, last recorded first, a page at a time."""
+    airframes.get(session=session, airframe_id=airframe_id)
+    found = maintenance.events(session=session, airframe_id=airframe_id, before=before, limit=limit + 1)
+    page = found[:limit]
+    return MaintenancePage(events=[_event(e) for e in page], next=page[-1].id if len(found) > limit else None)
 
 
 @router.patch("/airframes/{airframe_id}", responses={

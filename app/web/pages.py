@@ -16,7 +16,7 @@ from app.analysis import ENGINE_VERSION
 from app.analysis.render import PAGE_HEIGHT_PX, WIDTH_PX
 from app.db.engine import begin_write
 from app.errors import AuthError, ForbiddenError
-from app.services import accounts, history, logins, users
+from app.services import accounts, history, logins, maintenance, users
 from app.web import pages_admin, pages_maintain
 from app.web.advice import advise
 from app.web.chart import chart_data
@@ -120,8 +120,15 @@ def airframe(request: Request, session: SessionDep, principal: ViewerDep, airfra
              before: Annotated[str | None, Query(max_length=200)] = None) -> Response:
     record = history.history(session=session, airframe_id=airframe_id, before=before)
     others = [(i, n) for i, n in history.airframe_names(session=session) if i != airframe_id]
-    return page(request, "airframe.html", principal, history=record, chart=chart_data(record),
-                has_active=any(b.active for b in record.baselines), engine_version=ENGINE_VERSION,
+    events = maintenance.events(session=session, airframe_id=airframe_id)
+    change = maintenance.last_change(session=session, airframe_id=airframe_id)
+    has_active = any(b.active for b in record.baselines)
+    retired = change is not None and change.retired_baseline_id is not None and not has_active
+    retired_by = maintenance.describe(change) if change is not None and retired else None
+    chart = chart_data(record, events, newest=before is None)
+    return page(request, "airframe.html", principal, history=record, chart=chart,
+                events=events, describe=maintenance.describe, kinds=maintenance.KINDS, retired_by=retired_by,
+                has_active=has_active, engine_version=ENGINE_VERSION,
                 candidates=[f for f in record.flights if f.status == "done"], others=others)
 
 

@@ -1,19 +1,21 @@
-"""Maintainers' pages: uploading logs without JavaScript, setting a baseline, renaming and merging
-airframes. Each form POST redirects back to a page that shows what happened. A form that reads and then
-writes starts with ``begin_write``, as the API's routes do (see ``app.web.api``)."""
+"""Maintainers' pages: uploading logs without JavaScript, setting a baseline, recording maintenance,
+renaming and merging airframes. Each form POST redirects back to a page that shows what happened. A
+form that reads and then writes starts with ``begin_write``, as the API's routes do (see ``app.web.api``)."""
 
 from __future__ import annotations
 
 import re
 from collections.abc import Iterator
+from datetime import UTC, date, datetime, time
 from typing import Annotated, BinaryIO
 
 from fastapi import APIRouter, File, Form, Request, UploadFile
 from fastapi.responses import Response
 
 from app.db.engine import begin_write
+from app.db.models import utcnow
 from app.errors import ConflictError, DiskFullError, InputError, LogFormatError, UploadTooLargeError
-from app.services import airframes, baselines, history, ingest, removal
+from app.services import airframes, baselines, history, ingest, maintenance, removal
 from app.storage import CHUNK_BYTES, safe_filename
 from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep
 from app.web.limits import MAX_FILES_PER_UPLOAD
@@ -99,6 +101,28 @@ def set_baseline(request: Request, session: SessionDep, settings: SettingsDep, p
                 "airframe is queued to be scored against it")
 
     return attempt(request, session, f"/airframes/{airframe_id}", action)
+
+
+@router.post("/airframes/{airframe_id}/events")
+def record_maintenance(request: Request, session: SessionDep, principal: MaintainerDep, airframe_id: Id,
+                       kind: Annotated[str, Form()], note: Annotated[Text, Form()] = "",
+                       rotor: Annotated[str, Form()] = "", done_on: Annotated[str, Form()] = "") -> Response:
+    """A maintenance event from the airframe page; ``done_on`` is a day (YYYY-MM-DD, noon UTC), else now."""
+    def action() -> str:
+        try:
+            motor = int(rotor) if rotor.strip() else None
+            day = date.fromisoformat(done_on) if done_on.strip() else None
+        except ValueError:
+            raise InputError("the motor must be a number and the day a date (YYYY-MM-DD)") from None
+        when = datetime.combine(day, time(12), UTC) if day is not None and day != utcnow().date() else None
+        event = maintenance.record(session=session, airframe_id=airframe_id, kind=kind, rotor=motor,
+                                   note=note, done_at=when, actor=principal.name)
+        retired = (f"; baseline {event.retired_baseline_id} no longer applies: mark the next healthy flights "
+                   "as the new baseline") if event.retired_baseline_id else ""
+        return f"recorded: {maintenance.describe(event)}{retired}"
+
+    begin_write(session)
+    return attempt(request, session, f"/airframes/{airframe_id}#maintenance", action)
 
 
 @router.post("/airframes/{airframe_id}/rename")

@@ -289,3 +289,33 @@ class TokenIn(_In):
 
 class TokenCreated(TokenOut):
     token: str = Field(description="the token itself; shown this once, only its hash is stored")
+
+
+# -- maintenance ---------------------------------------------------------------------------------------
+
+class MaintenanceIn(_In):
+    kind: Literal["propeller", "motor", "inspection", "other"] = Field(
+        description="propeller or motor: a change that retires the active baseline (the next healthy "
+                    "flights make the new one); inspection or other: recorded only")
+    rotor: int | None = Field(default=None, ge=1, le=12, description="the motor number it concerns")
+    note: Text = Field(default="", max_length=2000, examples=["replaced the prop on motor 2 (chipped tip)"])
+    done_at: datetime | None = Field(default=None, description="when the work was done (default: now); "
+                                                               "with a time zone")
+
+
+class MaintenanceOut(BaseModel):
+    id: int
+    airframe_id: int
+    kind: str
+    rotor: int | None
+    note: str
+    done_at: datetime
+    created_by: str | None
+    created_at: datetime
+    retired_baseline_id: int | None = Field(description="the baseline this change retired, if any")
+    text: str = Field(description="the event in words, e.g. 'propeller changed on motor 2 on 2026-12-20'")
+
+
+class MaintenancePage(BaseModel):
+    events: list[MaintenanceOut] = Field(description="last recorded first")
+    next: int | None = Field(description="pass as `before` for the next page; null on the last page")

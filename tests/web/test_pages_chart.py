@@ -56,6 +56,6 @@ def test_a_baseline_sits_at_the_newest_flight_it_was_made_from() -> None:
 
 
 def test_no_scored_flight_gives_no_chart() -> None:
-    empty = {"flights": [], "baselines": []}
+    empty = {"flights": [], "baselines": [], "events": []}
     assert chart_data(history([flight(1, 0, None)], [baseline(1, [1], True)])) == empty
     assert chart_data(history([], [])) == empty
