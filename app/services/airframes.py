@@ -8,7 +8,7 @@ import unicodedata
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from app.db.models import Airframe, Baseline, FlightLog, Job
+from app.db.models import Airframe, Baseline, FlightLog, Job, MaintenanceEvent
 from app.errors import ConflictError, InputError, NotFoundError
 from app.services import audit, jobs
 
@@ -79,9 +79,9 @@ def rename(*, session: Session, airframe_id: int, name: str, actor: str | None) 
 
 def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None,
           max_attempts: int = 3) -> Airframe:
-    """Two airframes that are the same drone: every log and baseline of ``drop_id`` moves to
-    ``keep_id``, which keeps its own active baseline; ``drop_id`` is deleted, and the moved flights
-    are queued to be scored against the baseline they now fall under."""
+    """Two airframes that are the same drone: every log, baseline and maintenance event of ``drop_id``
+    moves to ``keep_id``, which keeps its own active baseline; ``drop_id`` is deleted, and the moved
+    flights are queued to be scored against the baseline they now fall under."""
     if keep_id == drop_id:
         raise InputError("an airframe cannot be merged into itself")
     keep, drop = get(session=session, airframe_id=keep_id), get(session=session, airframe_id=drop_id)
@@ -96,6 +96,8 @@ def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None,
     )
     moved_logs = list(session.scalars(select(FlightLog.id).where(FlightLog.airframe_id == drop_id)))
     session.execute(update(FlightLog).where(FlightLog.airframe_id == drop_id).values(airframe_id=keep_id))
+    session.execute(update(MaintenanceEvent).where(MaintenanceEvent.airframe_id == drop_id)
+                    .values(airframe_id=keep_id))  # the drone's maintenance log goes with its flights
     if keep_has_active:  # a queued job reads the airframe when it runs: it is up to date already
         queued = set(session.scalars(select(Job.log_id).where(Job.status == "queued",
                                                               Job.log_id.in_(moved_logs))))

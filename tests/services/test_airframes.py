@@ -6,7 +6,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.db.models import Airframe, Baseline, Job
-from app.services import airframes, jobs
+from app.services import airframes, jobs, maintenance
 from tests.services.conftest import make_log
 
 
@@ -26,3 +26,16 @@ def test_a_merge_queues_each_moved_flight_once(factory: sessionmaker[Session]) -
         session.commit()
         queued = session.scalars(select(Job.log_id).where(Job.status == "queued").order_by(Job.log_id)).all()
     assert queued == [waiting.id, scored.id]  # the waiting job scores it against Quad A's baseline
+
+
+def test_a_merge_keeps_the_maintenance_log_of_the_merged_airframe(factory: sessionmaker[Session]) -> None:
+    with factory() as session:
+        keep, drop = Airframe(name="Quad A"), Airframe(name="Quad B")
+        session.add_all([keep, drop])
+        session.commit()
+        maintenance.record(session=session, airframe_id=drop.id, kind="motor", rotor=4, note="new motor",
+                           done_at=None, actor="crew")
+        airframes.merge(session=session, keep_id=keep.id, drop_id=drop.id, actor="tests")
+        session.commit()
+        kept = maintenance.events(session=session, airframe_id=keep.id)
+    assert [(e.kind, e.rotor, e.note) for e in kept] == [("motor", 4, "new motor")]
