@@ -3,7 +3,8 @@ wider than the window, no console errors, no request leaving 127.0.0.1. Screensh
 ``tests/artifacts/layout/`` (not committed) for a person to look at.
 
 The data: an airframe with a one-flight baseline and a damaged flight scored against it (real propcut
-logs), a truncated log that cannot be read, and the octocopter's hand-flown flight."""
+logs), a truncated log that cannot be read, the octocopter's hand-flown flight, and logs of an older
+ArduCopter, a telemetry log and a PX4 log."""
 
 from __future__ import annotations
 
@@ -29,6 +30,8 @@ PLOTS_SETTLED = """() => { const s = document.getElementById('plots-status');
                            return !s || s.hidden || !s.textContent.startsWith('Loading'); }"""
 CUT = "propcut/25_mm_cut_hover_1.BIN"
 OCTO = "octo/octo_healthy_02.BIN"
+OTHER_FORMATS = {"parser": "parser/log171.bin", "tlog": "tlog/mission1_2018-09-17_16-44-06.tlog",
+                 "ulog": "ulog/13.ulg"}
 
 
 def _ingest(server: Server, data: bytes, name: str) -> int:
@@ -52,6 +55,8 @@ def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_request
     cut = _ingest(server, realdata_path(CUT).read_bytes(), Path(CUT).name)
     truncated = _ingest(server, realdata_path(CUT).read_bytes()[:30_000], "cut_off.BIN")
     octo = _ingest(server, realdata_path(OCTO).read_bytes(), Path(OCTO).name)
+    others = {name: _ingest(server, realdata_path(path).read_bytes(), Path(path).name)
+              for name, path in OTHER_FORMATS.items()}
     run_jobs(server)
     with server.factory() as session:
         airframe = session.get_one(FlightLog, cut).airframe_id
@@ -59,7 +64,8 @@ def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_request
     pages = {"fleet": "/", "airframe": f"/airframes/{airframe}", "flight": f"/flights/{cut}",
              "flight-truncated": f"/flights/{truncated}", "flight-octo": f"/flights/{octo}",
              "upload": "/upload", "uploads": "/uploads", "account": "/account", "users": "/admin/users",
-             "tokens": "/admin/tokens", "not-found": "/flights/999999"}
+             "tokens": "/admin/tokens", "not-found": "/flights/999999",
+             **{f"flight-{name}": f"/flights/{log_id}" for name, log_id in others.items()}}
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     problems: list[str] = []
     with sync_playwright() as p:
