@@ -9,11 +9,13 @@ ArduCopter, a telemetry log and a PX4 log."""
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from urllib.parse import urlsplit
 
 import pytest
-from playwright.sync_api import Page, sync_playwright
+from playwright.sync_api import Browser, Page, sync_playwright
 
 from app.db.engine import session_scope
 from app.db.models import FlightLog
@@ -40,6 +42,18 @@ def _ingest(server: Server, data: bytes, name: str) -> int:
                                     airframe_name=None, uploader="tests").log.id
 
 
+@contextmanager
+def _browser() -> Iterator[Browser]:
+    """Debian's Chromium, closed afterwards."""
+    executable = chromium()
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=executable)
+        try:
+            yield browser
+        finally:
+            browser.close()
+
+
 def _log_in(page: Page, server: Server, name: str) -> None:
     page.goto(f"{server.url}/login")
     page.fill("#login-form input[name=name]", name)
@@ -50,7 +64,6 @@ def _log_in(page: Page, server: Server, name: str) -> None:
 
 @pytest.mark.realdata
 def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_requests(server: Server) -> None:
-    executable = chromium()
     baseline_from(server, realdata_path(GOOD))
     cut = _ingest(server, realdata_path(CUT).read_bytes(), Path(CUT).name)
     truncated = _ingest(server, realdata_path(CUT).read_bytes()[:30_000], "cut_off.BIN")
@@ -68,38 +81,34 @@ def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_request
              **{f"flight-{name}": f"/flights/{log_id}" for name, log_id in others.items()}}
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     problems: list[str] = []
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=executable)
-        try:
-            for width in WIDTHS:
-                context = browser.new_context(viewport={"width": width, "height": 900})
-                page = context.new_page()
-                errors: list[str] = []
-                outside: list[str] = []
-                # a failed load is logged to the console as well: it is judged by its response below
-                page.on("console", lambda m, e=errors: e.append(m.text)
-                        if m.type == "error" and not m.text.startswith("Failed to load resource") else None)
-                # a page's own status is its answer (the 404 page); anything it loads must be found
-                page.on("response", lambda r, e=errors: e.append(f"{r.status} {r.url}")
-                        if r.status >= 400 and r.request.resource_type != "document" else None)
-                page.on("pageerror", lambda err, e=errors: e.append(str(err)))
-                page.on("request", lambda r, o=outside: o.append(r.url)
-                        if urlsplit(r.url).hostname not in ("127.0.0.1", None) else None)
-                page.goto(f"{server.url}/login")
-                problems += _check(page, f"login@{width}", width, errors, outside)
-                _log_in(page, server, "ada")
-                for name, path in pages.items():
-                    page.goto(f"{server.url}{path}")
-                    page.wait_for_load_state("load")
-                    page.wait_for_function(PLOTS_SETTLED)
-                    problems += _check(page, f"{name}@{width}", width, errors, outside)
-                    if name == "flight":
-                        problems += _flight_plots(page, f"{name}@{width}")
-                    if name == "airframe":
-                        problems += _history_chart(page, server, f"{name}@{width}")
-                context.close()
-        finally:
-            browser.close()
+    with _browser() as browser:
+        for width in WIDTHS:
+            context = browser.new_context(viewport={"width": width, "height": 900})
+            page = context.new_page()
+            errors: list[str] = []
+            outside: list[str] = []
+            # a failed load is logged to the console as well: it is judged by its response below
+            page.on("console", lambda m, e=errors: e.append(m.text)
+                    if m.type == "error" and not m.text.startswith("Failed to load resource") else None)
+            # a page's own status is its answer (the 404 page); anything it loads must be found
+            page.on("response", lambda r, e=errors: e.append(f"{r.status} {r.url}")
+                    if r.status >= 400 and r.request.resource_type != "document" else None)
+            page.on("pageerror", lambda err, e=errors: e.append(str(err)))
+            page.on("request", lambda r, o=outside: o.append(r.url)
+                    if urlsplit(r.url).hostname not in ("127.0.0.1", None) else None)
+            page.goto(f"{server.url}/login")
+            problems += _check(page, f"login@{width}", width, errors, outside)
+            _log_in(page, server, "ada")
+            for name, path in pages.items():
+                page.goto(f"{server.url}{path}")
+                page.wait_for_load_state("load")
+                page.wait_for_function(PLOTS_SETTLED)
+                problems += _check(page, f"{name}@{width}", width, errors, outside)
+                if name == "flight":
+                    problems += _flight_plots(page, f"{name}@{width}")
+                if name == "airframe":
+                    problems += _history_chart(page, server, f"{name}@{width}")
+            context.close()
     assert problems == [], "\n".join(problems)
 
 
@@ -150,58 +159,48 @@ def _check(page: Page, label: str, width: int, errors: list[str], outside: list[
 
 @pytest.mark.realdata
 def test_deleting_a_log_asks_first_and_every_page_names_its_icon(server: Server) -> None:
-    executable = chromium()
     log_id = _ingest(server, realdata_path(CUT).read_bytes()[:30_000], "cut_off.BIN")
     run_jobs(server)
     server.user("mo", "maintainer")
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=executable)
-        try:
-            page = browser.new_page(viewport={"width": 390, "height": 800})
-            _log_in(page, server, "mo")
-            icon = page.get_attribute("link[rel=icon]", "href")
-            assert icon is not None and page.request.get(f"{server.url}{icon}").status == 200
-            page.goto(f"{server.url}/flights/{log_id}")
-            asked: list[str] = []
-            page.once("dialog", lambda d: (asked.append(d.message), d.dismiss()))
-            page.click("#delete-log button[type=submit]")
-            assert asked == ["Delete cut_off.BIN with its analyses and pictures? This cannot be undone."]
-            assert page.url == f"{server.url}/flights/{log_id}"
-            with server.factory() as session:
-                assert session.get(FlightLog, log_id) is not None  # dismissed: nothing happened
-            page.once("dialog", lambda d: d.accept())
-            page.click("#delete-log button[type=submit]")
-            page.wait_for_url(f"{server.url}/")
-            with server.factory() as session:
-                assert session.get(FlightLog, log_id) is None
-        finally:
-            browser.close()
+    with _browser() as browser:
+        page = browser.new_page(viewport={"width": 390, "height": 800})
+        _log_in(page, server, "mo")
+        icon = page.get_attribute("link[rel=icon]", "href")
+        assert icon is not None and page.request.get(f"{server.url}{icon}").status == 200
+        page.goto(f"{server.url}/flights/{log_id}")
+        asked: list[str] = []
+        page.once("dialog", lambda d: (asked.append(d.message), d.dismiss()))
+        page.click("#delete-log button[type=submit]")
+        assert asked == ["Delete cut_off.BIN with its analyses and pictures? This cannot be undone."]
+        assert page.url == f"{server.url}/flights/{log_id}"
+        with server.factory() as session:
+            assert session.get(FlightLog, log_id) is not None  # dismissed: nothing happened
+        page.once("dialog", lambda d: d.accept())
+        page.click("#delete-log button[type=submit]")
+        page.wait_for_url(f"{server.url}/")
+        with server.factory() as session:
+            assert session.get(FlightLog, log_id) is None
 
 
 @pytest.mark.realdata
 def test_a_flight_prints_as_a_report_without_the_controls(server: Server) -> None:
-    executable = chromium()
     baseline_from(server, realdata_path(GOOD))
     cut = _ingest(server, realdata_path(CUT).read_bytes(), Path(CUT).name)
     run_jobs(server)
     server.user("ada", "admin")
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=executable)
-        try:
-            page = browser.new_page(viewport={"width": 1366, "height": 900})
-            page.add_init_script("window.print = () => { window.printed = (window.printed || 0) + 1; };")
-            _log_in(page, server, "ada")
-            page.goto(f"{server.url}/flights/{cut}")
-            page.wait_for_function(PLOTS_SETTLED)
-            page.click("button[data-print]")
-            assert page.evaluate("window.printed") == 1
-            page.emulate_media(media="print")
-            assert page.is_visible("#advice") and page.is_visible("#plot-spectrum canvas")
-            for control in ("header.top nav", "#delete-log", "button[data-print]"):
-                assert not page.is_visible(control), control
-            pdf = page.pdf(format="A4")
-            assert pdf.startswith(b"%PDF") and len(pdf) > 50_000
-            ARTIFACTS.mkdir(parents=True, exist_ok=True)
-            (ARTIFACTS / "flight-report.pdf").write_bytes(pdf)
-        finally:
-            browser.close()
+    with _browser() as browser:
+        page = browser.new_page(viewport={"width": 1366, "height": 900})
+        page.add_init_script("window.print = () => { window.printed = (window.printed || 0) + 1; };")
+        _log_in(page, server, "ada")
+        page.goto(f"{server.url}/flights/{cut}")
+        page.wait_for_function(PLOTS_SETTLED)
+        page.click("button[data-print]")
+        assert page.evaluate("window.printed") == 1
+        page.emulate_media(media="print")
+        assert page.is_visible("#advice") and page.is_visible("#plot-spectrum canvas")
+        for control in ("header.top nav", "#delete-log", "button[data-print]"):
+            assert not page.is_visible(control), control
+        pdf = page.pdf(format="A4")
+        assert pdf.startswith(b"%PDF") and len(pdf) > 50_000
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        (ARTIFACTS / "flight-report.pdf").write_bytes(pdf)
