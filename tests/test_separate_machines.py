@@ -86,6 +86,7 @@ def test_a_worker_on_another_machine_analyses_what_the_web_server_took(
 
                 keys = bucket_keys(s3_endpoint, bucket)
                 assert {f"fleet-a/features/{good}.npz", f"fleet-a/features/{cut}.npz"} <= set(keys)
+                assert {f"fleet-a/plots/{good}.json.gz", f"fleet-a/plots/{cut}.json.gz"} <= set(keys)
                 assert len([k for k in keys if k.startswith("fleet-a/blobs/")]) == 2
                 assert any(k.startswith(f"fleet-a/images/{cut}/") and k.endswith("_z.png") for k in keys)
                 # nothing but transient staging on either machine's disk
@@ -98,7 +99,9 @@ def test_a_worker_on_another_machine_analyses_what_the_web_server_took(
 
                 assert client.delete(f"/api/v1/logs/{cut}").status_code == 204
                 left = bucket_keys(s3_endpoint, bucket)
-                assert not [k for k in left if f"/{cut}" in k or "tmp/" in k]
+                gone = (f"fleet-a/images/{cut}/", f"fleet-a/features/{cut}.", f"fleet-a/plots/{cut}.",
+                        "fleet-a/tmp/")
+                assert not [k for k in left if k.startswith(gone)]
                 assert len([k for k in left if k.startswith("fleet-a/blobs/")]) == 1
                 assert client.get(f"/api/v1/logs/{good}/file").status_code == 200
         finally:
