@@ -8,7 +8,7 @@ import unicodedata
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from app.db.models import Airframe, Baseline, FlightLog, Job, MaintenanceEvent
+from app.db.models import Airframe, Baseline, BaselineLog, FlightLog, Job, MaintenanceEvent
 from app.errors import ConflictError, InputError, NotFoundError
 from app.services import audit, jobs
 
@@ -60,6 +60,33 @@ def for_board(*, session: Session, board_id: str, name_hint: str, frame: str | N
         session.add(airframe)
     airframe.frame = frame or airframe.frame
     airframe.firmware = firmware or airframe.firmware
+    session.flush()
+    return airframe
+
+
+def assign_log(*, session: Session, log_id: int, name: str, actor: str | None,
+               max_attempts: int = 3) -> Airframe:
+    """Put a log whose board is unknown on the airframe called ``name`` (made when new), and queue it
+    to be scored there. ConflictError for a log whose board decides its airframe (merge the airframes
+    instead) or that a baseline was made from (that baseline's record of its flights would change)."""
+    log = session.get(FlightLog, log_id)
+    if log is None:
+        raise NotFoundError(f"no log {log_id}")
+    if log.airframe is not None and log.airframe.board_id is not None:
+        raise ConflictError("the board in this log decides its airframe; merge the two airframes instead")
+    used = session.scalar(select(BaselineLog.baseline_id).where(BaselineLog.log_id == log_id))
+    if used is not None:
+        raise ConflictError(f"baseline {used} was made from this log; set a new baseline first")
+    airframe = by_name(session=session, name=name, create=True)
+    assert airframe is not None
+    if log.airframe_id == airframe.id:
+        return airframe
+    audit.record(session=session, actor=actor, action="assign", target=f"log {log_id}",
+                 detail={"from": log.airframe_id, "to": airframe.id})
+    log.airframe_id = airframe.id
+    queued = session.scalar(select(Job.id).where(Job.log_id == log_id, Job.status == "queued"))
+    if queued is None:
+        jobs.enqueue(session=session, log_id=log_id, max_attempts=max_attempts, priority=jobs.NEW_FLIGHT)
     session.flush()
     return airframe
 

@@ -139,7 +139,10 @@ def flight(request: Request, session: SessionDep, principal: ViewerDep, log_id: 
     refresh_s = REFRESH_S if entry.status in ACTIVE else None
     baseline = history.baseline(session=session, baseline_id=baseline_id)
     windows = [[w["start_s"], w["end_s"]] for w in entry.analysis.hover_windows] if entry.analysis else []
+    movable = entry.log.airframe is None or entry.log.airframe.board_id is None
+    names = [n for _, n in history.airframe_names(session=session)] if movable else []
     return page(request, "flight.html", principal, entry=entry, refresh_s=refresh_s, baseline=baseline,
+                movable=movable, airframe_names=names,
                 windows=windows,
                 advice=advise(entry.analysis, baseline) if entry.status == "done" else None,
                 png_width=WIDTH_PX, png_height=PAGE_HEIGHT_PX)

@@ -125,6 +125,19 @@ def record_maintenance(request: Request, session: SessionDep, principal: Maintai
     return attempt(request, session, f"/airframes/{airframe_id}#maintenance", action)
 
 
+@router.post("/flights/{log_id}/airframe")
+def assign(request: Request, session: SessionDep, settings: SettingsDep, principal: MaintainerDep,
+           log_id: Id, name: Annotated[Text, Form()]) -> Response:
+    """A log whose board is unknown put on an airframe by name (a new one when the name is new)."""
+    def action() -> str:
+        airframe = airframes.assign_log(session=session, log_id=log_id, name=name, actor=principal.name,
+                                        max_attempts=settings.job_max_attempts)
+        return f"the log is now on airframe {airframe.name}; it is queued to be scored there"
+
+    begin_write(session)
+    return attempt(request, session, f"/flights/{log_id}", action)
+
+
 @router.post("/airframes/{airframe_id}/rename")
 def rename(request: Request, session: SessionDep, principal: MaintainerDep, airframe_id: Id,
            name: Annotated[Text, Form()]) -> Response:

@@ -40,6 +40,7 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("POST", "/api/v1/airframes/{airframe_id}/events"): "maintainer",
     ("GET", "/api/v1/airframes/{airframe_id}/events"): "viewer",
     ("POST", "/airframes/{airframe_id}/events"): "maintainer",
+    ("POST", "/flights/{log_id}/airframe"): "maintainer",
     ("PATCH", "/api/v1/airframes/{airframe_id}"): "maintainer",
     ("POST", "/api/v1/airframes/{airframe_id}/merge"): "maintainer",
     ("GET", "/admin/users"): "admin", ("POST", "/admin/users"): "admin",
