@@ -109,7 +109,8 @@ def test_a_baseline_set_on_the_page_flags_a_cut_prop(any_server: Server,
         png = crew.get(src)
         assert png.status_code == 200 and png.content.startswith(PNG_MAGIC)
         assert "threshold" in text(figure, "figcaption") and figure.select(".badge")
-    assert flight.select("table.windows tbody tr")
+    assert flight.select("table.windows tbody tr") and not flight.select("table.windows th:nth-child(4)")
+    assert text(flight, "#windows-why").startswith("Steady by the same rules: altitude-holding mode;")
     meta = {dt.get_text(strip=True): dd for dt, dd in zip(flight.select("#metadata dt"),
                                                           flight.select("#metadata dd"), strict=True)}
     assert meta["File"].get_text() == cut.name and meta["Uploaded by"].get_text() == "mo"
