@@ -117,10 +117,9 @@ def _airframe(factory: sessionmaker[Session], log_id: int,
         if flight is not None:
             _identify(session, row, flight)
         stored = _active_baseline(session, row.airframe_id)
-        airframe_id, retired_by = row.airframe_id, None
-        if stored is None and airframe_id is not None:
-            change = maintenance.last_change(session=session, airframe_id=airframe_id)
-            retired_by = maintenance.describe(change) if change and change.retired_baseline_id else None
+        airframe_id = row.airframe_id
+        retired_by = (maintenance.retired_by(session=session, airframe_id=airframe_id)
+                      if stored is None and airframe_id is not None else None)
         session.commit()  # the airframe is kept even when its baseline is refused below
     return airframe_id, stored, retired_by
 

@@ -71,6 +71,14 @@ def last_change(*, session: Session, airframe_id: int) -> MaintenanceEvent | Non
         .order_by(MaintenanceEvent.done_at.desc(), MaintenanceEvent.id.desc()).limit(1))
 
 
+def retired_by(*, session: Session, airframe_id: int) -> str | None:
+    """The change that retired the airframe's last baseline, in words, while no new one is active."""
+    if session.scalar(select(Baseline.id).where(Baseline.airframe_id == airframe_id, Baseline.active)):
+        return None
+    change = last_change(session=session, airframe_id=airframe_id)
+    return describe(change) if change is not None and change.retired_baseline_id is not None else None
+
+
 def describe(event: MaintenanceEvent) -> str:
     """In crew words: "propeller changed on motor 2 on 2026-12-20"."""
     motor = f" on motor {event.rotor}" if event.rotor else ""

@@ -17,7 +17,7 @@ from fastapi import APIRouter, Depends, File, Form, Query, Request, Response, Up
 from fastapi.responses import StreamingResponse
 
 from app.db.engine import begin_write
-from app.db.models import Baseline, MaintenanceEvent
+from app.db.models import Baseline, FlightLog, MaintenanceEvent
 from app.errors import NotFoundError
 from app.services import airframes, baselines, flight_plots, history, ingest, maintenance, removal, reports
 from app.services.history import PAGE_FLIGHTS, AirframeHistory, AirframeSummary, FlightEntry
@@ -145,7 +145,8 @@ def get_plots(log_id: Id, request: Request, session: SessionDep, settings: Setti
               _: ViewerDep) -> Response:
     """What the flight page plots: accelerometer, vibration spectrum, VIBE, motor outputs, altitude, modes
     and parameters (app.analysis.plot_data), gzipped when the client takes it."""
-    history.flight(session=session, log_id=log_id)  # 404 for a log that is not there
+    if session.get(FlightLog, log_id) is None:
+        raise NotFoundError(f"no log {log_id}")
     body = flight_plots.load_gzipped(settings, log_id)
     if body is None:
         raise NotFoundError(f"log {log_id} has no plots yet: they are made when a worker reads its log")

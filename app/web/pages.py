@@ -121,10 +121,8 @@ def airframe(request: Request, session: SessionDep, principal: ViewerDep, airfra
     record = history.history(session=session, airframe_id=airframe_id, before=before)
     others = [(i, n) for i, n in history.airframe_names(session=session) if i != airframe_id]
     events = maintenance.events(session=session, airframe_id=airframe_id)
-    change = maintenance.last_change(session=session, airframe_id=airframe_id)
     has_active = any(b.active for b in record.baselines)
-    retired = change is not None and change.retired_baseline_id is not None and not has_active
-    retired_by = maintenance.describe(change) if change is not None and retired else None
+    retired_by = None if has_active else maintenance.retired_by(session=session, airframe_id=airframe_id)
     chart = chart_data(record, events, newest=before is None)
     return page(request, "airframe.html", principal, history=record, chart=chart,
                 events=events, describe=maintenance.describe, kinds=maintenance.KINDS, retired_by=retired_by,
