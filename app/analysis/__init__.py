@@ -2,4 +2,4 @@
 
 # Bumped whenever a change can move a similarity or a verdict: stored results name the engine that
 # made them, so old results stay explainable and can be recomputed.
-ENGINE_VERSION = "0.4"
+ENGINE_VERSION = "0.5"

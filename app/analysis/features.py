@@ -24,7 +24,7 @@ from app.analysis.segments import AXES, Segments, cut_segments, segment_length
 from app.errors import AnalysisError
 from app.logs.model import AccelStream, FlightLog
 
-FORMAT = 2  # of the stored bytes; bumped when they change
+FORMAT = 3  # of the stored bytes; bumped when they change
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,7 @@ def extract(log: FlightLog, cut: Cut, source: str | None = None,
     samples = segment_samples or own
     segs = cut_segments(stream, report.windows, samples, rate)
     return FlightFeatures(log.path, cut, report, streams, best, _key(stream), rate, samples, own, segs,
-                          summarize(log, report.windows, stream), motors)
+                          summarize(log, report.windows, stream, segs), motors)
 
 
 def to_bytes(features: FlightFeatures) -> bytes:

@@ -21,7 +21,7 @@ from app.analysis.rotors import (
     RotorSummary,
     SecondOpinion,
     combine,
-    raising_signal,
+    raising_signals,
     second_opinion,
 )
 from app.analysis.sdp import SdpParams
@@ -280,15 +280,17 @@ def score_features(features: FlightFeatures, baseline: Baseline) -> FlightResult
 def with_second_opinion(verdict: FlightVerdict, reason: str,
                         second: SecondOpinion) -> tuple[FlightVerdict, str]:
     """The snowflake verdict, raised from healthy to suspect when a motor works far harder than in the
-    baseline (a cut prop makes less thrust); said in the reason. Nothing lowers a verdict."""
-    raising = raising_signal(second)
-    if verdict != "healthy" or raising is None:
+    baseline (a cut prop makes less thrust) or the spectrum holds a vibration line the baseline lacks;
+    said in the reason. Nothing lowers a verdict."""
+    raising = raising_signals(second)
+    if verdict != "healthy" or not raising:
         return verdict, reason
-    return "suspect", f"{reason}; raised to suspect by the motor outputs alone: {raising.text}"
+    by = " and the ".join(_SIGNAL_WORDS[s.name] for s in raising)
+    return "suspect", f"{reason}; raised to suspect by the {by} alone: " + "; ".join(s.text for s in raising)
 
 
 def agreement(verdict: FlightVerdict, second: SecondOpinion) -> str:
-    """Which of the other signals agree with the verdict; only a strong motor signal raises it."""
+    """Which of the other signals agree with the verdict; only a strong motor or spectrum signal raises it."""
     damaged = verdict in ("suspect", "fault")
     said = [s for s in second.signals if s.says != "no_data"]
     if not said:
@@ -300,4 +302,5 @@ def agreement(verdict: FlightVerdict, second: SecondOpinion) -> str:
     return "second opinion " + "; ".join(parts)
 
 
-_SIGNAL_WORDS = {"motor_outputs": "motor outputs", "vibe": "VIBE", "accel_level": "accel level"}
+_SIGNAL_WORDS = {"motor_outputs": "motor outputs", "rotor_line": "vibration spectrum", "vibe": "VIBE",
+                 "accel_level": "accel level"}

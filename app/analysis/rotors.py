@@ -1,8 +1,10 @@
-"""A second opinion on the rotors from what else a log records: motor outputs, VIBE and accel level.
+"""A second opinion on the rotors from what else a log records: motor outputs, the vibration spectrum,
+VIBE and accel level.
 
 A cut propeller makes less thrust at the same command, so the controller drives its motor harder: that
 motor's share of the total output rises. Healthy airframes are never perfectly balanced (centre of gravity,
-motor and ESC spread), so shares are compared with the same airframe's baseline, never with 1. These
+motor and ESC spread), so shares are compared with the same airframe's baseline, never with 1. A damaged
+propeller also shakes the frame at its rotor's frequency: a line in the spectrum (``spectrum``). These
 signals are shown next to the snowflake verdict with their numbers; they never override it.
 """
 
@@ -17,11 +19,15 @@ import numpy as np
 import numpy.typing as npt
 
 from app.analysis.hover import HoverWindow
+from app.analysis.segments import Segments, cut_segments, segment_length
+from app.analysis.spectrum import Spectrum, strongest_line
+from app.analysis.spectrum import spectrum as spectrum_of
+from app.analysis.spectrum import combine as combine_spectra
 from app.logs.model import AccelStream, FlightLog, Series
 
 F64 = npt.NDArray[np.float64]
 Says = Literal["damage", "healthy", "no_data"]
-SignalName = Literal["motor_outputs", "vibe", "accel_level"]
+SignalName = Literal["motor_outputs", "rotor_line", "vibe", "accel_level"]
 
 SEGMENT_S = 2.0  # the SDP segment: accel level is the spread around each segment's own mean
 # An output channel is a driven motor when its mean over the windows lies here: unused channels sit at
@@ -40,6 +46,13 @@ MOTOR_RAISE_PCT = 4.0
 # A motor is named only above this rise: the two steadiest healthy flights differ by 0.7 %, below which
 # the order of the motors means nothing; the 20 mm cut's motor 1 rises by 1.4 % or more.
 MOTOR_NAME_PCT = 1.0
+# A line in the spectrum this many times the baseline's strongest nearby amplitude says damage and, like
+# a motor far above its share, raises a flight the snowflakes call healthy to suspect (bench/rotor_lines.py).
+# Healthy pairs of flights reach 1.38 (real: propcut, halves of the CSV and octo flights) and 1.79
+# (simulated fleets with payload, wind and vibration varied); the octo's 35 mm cut gives 2.80-2.89, the
+# CSV hexacopter's chip 2.87-3.68, the CSV quads' 4.7-6.9, simulated 5-20 g*mm chips at 400 Hz 4.4-34.
+# The propcut quad's cuts stay at or below 1.56: its 25 Hz stream hides the rotors' lines.
+LINE_DAMAGE_RATIO = 2.0
 # Largest per-axis VIBE ratio: healthy vs healthy up to 1.5x (propcut), the 35 mm octo cut 8-9x (x).
 VIBE_DAMAGE_RATIO = 2.0
 # Largest per-axis accel std ratio: healthy vs healthy up to 1.8x (propcut), the 35 mm octo cut 8x (x).
@@ -66,17 +79,20 @@ class RotorSummary:
     motor_share: tuple[float, ...] | None  # motor k's mean output / the mean over motors; None: no outputs
     vibe: tuple[float, float, float] | None  # VIBE x, y, z median (m/s^2), first IMU; None: no VIBE
     accel_std: tuple[float, float, float]  # per axis, around each 2 s segment's mean (m/s^2); 0: no data
+    spectrum: Spectrum | None = None  # of the scored stream's steady segments; None: none, or an older engine
 
     def to_dict(self) -> dict[str, Any]:
         return {"seconds": self.seconds,
                 "motor_share": None if self.motor_share is None else list(self.motor_share),
-                "vibe": None if self.vibe is None else list(self.vibe), "accel_std": list(self.accel_std)}
+                "vibe": None if self.vibe is None else list(self.vibe), "accel_std": list(self.accel_std),
+                "spectrum": None if self.spectrum is None else self.spectrum.to_dict()}
 
     @staticmethod
     def from_dict(d: dict[str, Any]) -> RotorSummary:
-        share, vibe = d.get("motor_share"), d.get("vibe")
+        share, vibe, spec = d.get("motor_share"), d.get("vibe"), d.get("spectrum")
         return RotorSummary(float(d["seconds"]), None if share is None else tuple(float(x) for x in share),
-                            None if vibe is None else _triple(vibe), _triple(d["accel_std"]))
+                            None if vibe is None else _triple(vibe), _triple(d["accel_std"]),
+                            None if spec is None else Spectrum.from_dict(spec))
 
 
 @dataclass(frozen=True)
@@ -174,10 +190,15 @@ def _accel_std(accel: AccelStream, windows: list[HoverWindow]) -> tuple[float, f
     return _triple(np.sqrt(np.maximum(ss, 0.0) / (samples - segments)))  # one dof per segment mean
 
 
-def summarize(log: FlightLog, windows: list[HoverWindow], accel: AccelStream) -> RotorSummary:
-    """The rotor numbers of one flight's steady windows; ``accel`` is the stream the SDP scores."""
+def summarize(log: FlightLog, windows: list[HoverWindow], accel: AccelStream,
+              segments: Segments | None = None) -> RotorSummary:
+    """The rotor numbers of one flight's steady windows; ``accel`` is the stream the SDP scores and
+    ``segments`` its segments when the caller has cut them (else they are cut here, 2 s each)."""
     seconds = float(sum(max(w.duration_s, 0.0) for w in windows))
-    return RotorSummary(seconds, _motor_share(log, windows), _vibe(log, windows), _accel_std(accel, windows))
+    if segments is None:
+        segments = cut_segments(accel, windows, segment_length(accel, SEGMENT_S))
+    return RotorSummary(seconds, _motor_share(log, windows), _vibe(log, windows), _accel_std(accel, windows),
+                        spectrum_of(segments))
 
 
 def _weighted(pairs: Sequence[tuple[Sequence[float], float]]) -> F64:
@@ -199,9 +220,11 @@ def combine(summaries: list[RotorSummary]) -> RotorSummary:
         share = tuple((mean / mean.mean()).tolist())
     vibes = [(s.vibe, s.seconds) for s in summaries if s.vibe is not None]
     stds = [(tuple(x * x for x in s.accel_std), s.seconds) for s in summaries if any(s.accel_std)]
+    spectra = [(s.spectrum, s.seconds) for s in summaries if s.spectrum is not None]
     return RotorSummary(float(sum(s.seconds for s in summaries)), share,
                         _triple(_weighted(vibes)) if vibes else None,
-                        _triple(np.sqrt(_weighted(stds))) if stds else (0.0, 0.0, 0.0))  # pooled variance
+                        _triple(np.sqrt(_weighted(stds))) if stds else (0.0, 0.0, 0.0),  # pooled variance
+                        combine_spectra(spectra) if len(spectra) == len(summaries) else None)
 
 
 def _motor_signal(flight: RotorSummary, base: RotorSummary,
@@ -245,6 +268,24 @@ def _ratio_signal(name: SignalName, label: str, flight: tuple[float, ...] | None
                   text if says == "damage" else f"{text}: inside the healthy range (up to {limit:g} x)")
 
 
+def _line_signal(flight: Spectrum | None, base: Spectrum | None) -> Signal:
+    if flight is None:
+        return Signal("rotor_line", None, None, "no_data", "the flight has no vibration spectrum")
+    if base is None:
+        return Signal("rotor_line", None, None, "no_data",
+                      "the baseline has no vibration spectrum (built by an older engine: build it again)")
+    line = strongest_line(flight, base)
+    if line is None:
+        return Signal("rotor_line", None, None, "no_data", "the log's accelerometer is too slow for a spectrum")
+    says: Says = "damage" if line.ratio > LINE_DAMAGE_RATIO else "healthy"
+    text = (f"the vibration at {line.freq_hz:.1f} Hz ({line.axis}) is {line.ratio:.1f} x the baseline's "
+            f"strongest near there ({line.level:.3g} vs {line.baseline:.3g} m/s^2/sqrt(Hz))")
+    if says == "healthy":
+        text = (f"no vibration line stands out: the largest rise, at {line.freq_hz:.1f} Hz ({line.axis}), is "
+                f"{line.ratio:.1f} x the baseline's, inside the healthy range (up to {LINE_DAMAGE_RATIO:g} x)")
+    return Signal("rotor_line", line.ratio, line.baseline, says, text)
+
+
 def second_opinion(flight: RotorSummary, baseline: RotorSummary | None, motors: int | None) -> SecondOpinion:
     """What motor outputs, VIBE and accel level say against the baseline, and the rotor to inspect first.
 
@@ -254,19 +295,22 @@ def second_opinion(flight: RotorSummary, baseline: RotorSummary | None, motors: 
     """
     if flight.seconds <= 0 or baseline is None:
         why = "no steady stretch in the flight" if flight.seconds <= 0 else "no baseline to compare with"
-        names: tuple[SignalName, ...] = ("motor_outputs", "vibe", "accel_level")
+        names: tuple[SignalName, ...] = ("motor_outputs", "rotor_line", "vibe", "accel_level")
         return SecondOpinion(tuple(Signal(n, None, None, "no_data", why) for n in names), None,
                              f"{why}, so no rotor can be named")
     motor, rotor, rotor_text = _motor_signal(flight, baseline, motors)
+    line = _line_signal(flight.spectrum, baseline.spectrum)
     vibe = _ratio_signal("vibe", "VIBE", flight.vibe, baseline.vibe, VIBE_DAMAGE_RATIO)
     accel = _ratio_signal("accel_level", "accel spread", flight.accel_std, baseline.accel_std,
                           ACCEL_DAMAGE_RATIO)
-    return SecondOpinion((motor, vibe, accel), rotor, rotor_text)
+    return SecondOpinion((motor, line, vibe, accel), rotor, rotor_text)
 
 
-def raising_signal(opinion: SecondOpinion) -> Signal | None:
-    """The motor outputs' signal when it is strong enough to raise a suspicion on its own."""
-    motors = next((s for s in opinion.signals if s.name == "motor_outputs"), None)
-    if motors is None or motors.value is None or motors.value <= MOTOR_RAISE_PCT:
-        return None
-    return motors
+_RAISE_ABOVE: dict[SignalName, float] = {"motor_outputs": MOTOR_RAISE_PCT, "rotor_line": LINE_DAMAGE_RATIO}
+
+
+def raising_signals(opinion: SecondOpinion) -> list[Signal]:
+    """The signals strong enough to raise a suspicion on their own: a motor far above its share, a
+    vibration line the baseline does not have."""
+    return [s for s in opinion.signals
+            if s.name in _RAISE_ABOVE and s.value is not None and s.value > _RAISE_ABOVE[s.name]]

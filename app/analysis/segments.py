@@ -35,14 +35,18 @@ def _runs(t: npt.NDArray[np.float64], rate: float) -> tuple[list[int], list[int]
 
 
 def segment_length(stream: AccelStream, segment_s: float) -> int:
-    """Samples per segment: ``segment_s`` worth, or a whole batch when the stream's batches are shorter."""
+    """Samples per segment: ``segment_s`` worth, or a whole batch when the stream's batches are shorter.
+
+    The typical stretch is the one holding the median sample: a handful of dropped samples in a long log
+    leave short stretches between them, which must not shorten every segment of the flight."""
     rate = stream.rate_hz
     if rate <= 0 or stream.t_s.size < 2:
         return 0
     wanted = int(round(segment_s * rate))
     starts, ends = _runs(stream.t_s, rate)
-    typical = int(np.median(np.subtract(ends, starts)))
-    return min(wanted, typical) if typical < wanted else wanted
+    lengths = np.sort(np.subtract(ends, starts))
+    typical = int(lengths[np.searchsorted(np.cumsum(lengths), lengths.sum() / 2)])
+    return min(wanted, typical)
 
 
 def cut_segments(stream: AccelStream, windows: list[HoverWindow], length: int,

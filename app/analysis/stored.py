@@ -1,9 +1,10 @@
 """Baselines as plain JSON-able dicts, so the service can keep them and score against them later.
 
 The dict names the engine version that built it; a baseline of another engine is refused rather
-than silently scored with different rules. Engine 0.3 baselines hold the same patterns and prior
-ratios as 0.4 ones; they are read with 0.4's between-flight floor applied, so nobody has to rebuild
-them.
+than silently scored with different rules. Engine 0.3 and 0.4 baselines hold the same patterns and prior
+ratios as 0.5 ones, so nobody has to rebuild them: 0.3's are read with the between-flight floor applied
+(added in 0.4). Neither holds the vibration spectrum (0.5), so that signal says so until the baseline is
+built again.
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ def _with_floor(axis: AxisBaseline, flight_segments: tuple[int, ...], config: An
     return replace(axis, between_std=between, between_floor=floor)
 
 
-UPGRADABLE = {"0.3"}
+UPGRADABLE = {"0.3", "0.4"}
 
 
 def baseline_from_dict(data: dict[str, Any]) -> Baseline:
@@ -106,7 +107,7 @@ def baseline_from_dict(data: dict[str, Any]) -> Baseline:
         flight_segments=tuple(int(n) for n in data["flight_segments"]),
         rotors=None if data["rotors"] is None else RotorSummary.from_dict(data["rotors"]),
     )
-    if engine == ENGINE_VERSION:
+    if engine != "0.3":
         return baseline
     axes = {name: _with_floor(axis, baseline.flight_segments, baseline.config)
             for name, axis in baseline.axes.items()}

@@ -12,8 +12,8 @@ from app.db.models import Analysis, Baseline
 
 SLOW_HZ = 100.0  # below this a logged accelerometer sees the rotors' vibration only aliased and damped
 _RATE = re.compile(r" at (\d+(?:\.\d+)?) Hz")
-_SIGNAL_WORDS = {"motor_outputs": "the motor outputs", "vibe": "the autopilot's vibration level",
-                 "accel_level": "the accelerometer level"}
+_SIGNAL_WORDS = {"motor_outputs": "the motor outputs", "rotor_line": "the vibration spectrum",
+                 "vibe": "the autopilot's vibration level", "accel_level": "the accelerometer level"}
 
 
 @dataclass(frozen=True)

@@ -120,19 +120,22 @@ class Evidence(BaseModel):
 class Signal(BaseModel):
     """One signal of the second opinion, measured against the same airframe's baseline."""
 
-    name: Literal["motor_outputs", "vibe", "accel_level"]
-    value: float | None = Field(description="motor_outputs: the hottest motor's share change (%); vibe, "
-                                            "accel_level: the largest per-axis ratio to the baseline; "
-                                            "null without data")
-    baseline: float | None = Field(description="the baseline's level there: that motor's share, VIBE or "
-                                               "accel spread (m/s^2); null without data")
+    name: Literal["motor_outputs", "rotor_line", "vibe", "accel_level"]
+    value: float | None = Field(description="motor_outputs: the hottest motor's share change (%); rotor_line: "
+                                            "the vibration amplitude where the flight's spectrum rises most "
+                                            "over the baseline's, as a ratio to it; vibe, accel_level: the "
+                                            "largest per-axis ratio to the baseline; null without data")
+    baseline: float | None = Field(description="the baseline's level there: that motor's share, the "
+                                               "spectrum's amplitude density (m/s^2/sqrt(Hz)), VIBE or accel "
+                                               "spread (m/s^2); null without data")
     says: Literal["damage", "healthy", "no_data"]
     text: str = Field(description="the signal in words, with its numbers")
 
 
 class SecondOpinion(BaseModel):
-    """What motor outputs, VIBE and accel level say: shown next to the snowflake verdict, never
-    overriding it."""
+    """What motor outputs, the vibration spectrum, VIBE and accel level say: shown next to the snowflake
+    verdict; a motor far above its share or a strong vibration line raises a healthy verdict to suspect,
+    and the reason says so."""
 
     signals: list[Signal]
     suspect_rotor: int | None = Field(description="the motor (ArduPilot numbering, from 1) whose output "

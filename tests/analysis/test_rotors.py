@@ -15,6 +15,7 @@ import pytest
 
 from app.analysis.hover import HoverWindow, hover_windows
 from app.analysis.rotors import (
+    LINE_DAMAGE_RATIO,
     MOTOR_DAMAGE_PCT,
     VIBE_DAMAGE_RATIO,
     RotorSummary,
@@ -207,7 +208,7 @@ def test_the_20_and_25_mm_cuts_name_the_same_motor_against_every_healthy_baselin
 def test_healthy_flights_stay_within_the_healthy_range(baseline: tuple[str, ...]) -> None:
     for flight in set(HEALTHY) - set(baseline):
         op = _real_opinion(flight, baseline)
-        assert [s.says for s in op.signals] == ["healthy"] * 3, [s.text for s in op.signals]
+        assert [s.says for s in op.signals] == ["healthy"] * 4, [s.text for s in op.signals]
         value = op.signals[0].value
         assert value is not None and value < MOTOR_DAMAGE_PCT
 
@@ -219,4 +220,6 @@ def test_the_octo_has_no_motor_outputs_but_vibe_sees_the_cut() -> None:
     says, value, text = _signal(op, "vibe")
     assert says == "damage" and value is not None and value > 2 * VIBE_DAMAGE_RATIO, text
     assert _signal(op, "accel_level")[0] == "damage"
+    says, value, text = _signal(op, "rotor_line")
+    assert says == "damage" and value is not None and value > LINE_DAMAGE_RATIO, text
     assert _real("octo_cut35mm_07")[1] == 8

@@ -411,7 +411,7 @@ def test_a_baseline_of_an_older_engine_fails_the_flight_once_and_says_what_to_do
     flight = soup(crew.get("/flights/2"))
     assert one(flight, ".summary .status")["data-status"] == "failed" and not flight.select("#verdict")
     error = text(flight, "#failure pre")
-    assert "the baseline was built by engine 0.2, this is engine 0.4" in error
+    assert "the baseline was built by engine 0.2, this is engine 0.5" in error
     assert "set it again on the airframe's page" in error
     assert one(flight, ".summary a.airframe-link")["href"] == f"/airframes/{airframe_id}"
     api = crew.get("/api/v1/logs/2", headers={"Accept": "application/json"}).json()

@@ -1,0 +1,128 @@
+"""The vibration spectrum of a flight's steady segments, and the line a damaged rotor adds to it.
+
+A chipped or cut propeller is an imbalance that turns with its rotor: it shakes the frame at the rotor's
+frequency (or, in a slowly logged stream, at that frequency's alias), so the spectrum grows a line there
+that the healthy baseline does not have. Rotor speed moves with payload, battery and air density, and a
+healthy propeller has a small line of its own, so the flight's spectrum is compared with the strongest
+baseline power within ``LINE_TOLERANCE`` of each frequency: a healthy line that moved is matched, a line
+that grew is not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from app.analysis.segments import AXES, Segments
+
+F64 = npt.NDArray[np.float64]
+# Rotor speed scales with the root of the thrust: a payload of +25 % moves it by 12 %.
+LINE_TOLERANCE = 0.12
+# Below this the spectrum holds the flight's own motion (control, wind), not the rotors' vibration.
+LINE_MIN_HZ = 20.0
+SMOOTH_BINS = 3  # 1.5 Hz with 2 s segments: a rotor line wanders by about that within a hover
+MAX_BINS = 1024  # kept per axis; batch-sampled kHz streams are averaged down to this
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """Power spectral density per axis ((m/s^2)^2/Hz), bins ``step_hz`` apart from 0 Hz."""
+
+    step_hz: float
+    power: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
+    segments: int
+
+    @property
+    def freq_hz(self) -> F64:
+        return np.arange(len(self.power[0])) * self.step_hz
+
+    def array(self) -> F64:
+        return np.asarray(self.power, np.float64)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"step_hz": self.step_hz, "segments": self.segments,
+                "power": [list(axis) for axis in self.power]}
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> Spectrum:
+        x, y, z = (tuple(float(p) for p in axis) for axis in d["power"])
+        return Spectrum(float(d["step_hz"]), (x, y, z), int(d["segments"]))
+
+
+def _of(step_hz: float, power: F64, segments: int) -> Spectrum:
+    x, y, z = (tuple(row.tolist()) for row in power)
+    return Spectrum(step_hz, (x, y, z), segments)
+
+
+def spectrum(segments: Segments) -> Spectrum | None:
+    """Welch's estimate over the segments (each its own mean removed, a Hann window); None without any."""
+    count, samples = segments.axes["z"].shape
+    if not count or samples < 8:
+        return None
+    window = np.hanning(samples)
+    scale = 2.0 / (segments.rate_hz * float(window @ window))  # one-sided density
+    power = np.empty((len(AXES), samples // 2 + 1))
+    for k, axis in enumerate(AXES):
+        data = segments.axes[axis]
+        spec = np.fft.rfft((data - data.mean(axis=1, keepdims=True)) * window, axis=1)
+        power[k] = (spec.real**2 + spec.imag**2).mean(axis=0) * scale
+    step = segments.rate_hz / samples
+    factor = -(-power.shape[1] // MAX_BINS)
+    if factor > 1:
+        usable = power.shape[1] // factor * factor
+        power, step = power[:, :usable].reshape(len(AXES), -1, factor).mean(axis=2), step * factor
+    return _of(step, power, count)
+
+
+def _on(spec: Spectrum, freq: F64) -> F64:
+    return np.array([np.interp(freq, spec.freq_hz, row) for row in spec.array()])
+
+
+def combine(spectra: list[tuple[Spectrum, float]]) -> Spectrum | None:
+    """A baseline's spectrum: its flights' densities weighted by their steady seconds, on the first's bins."""
+    if not spectra:
+        return None
+    first = spectra[0][0]
+    freq = first.freq_hz
+    weights = np.array([w for _, w in spectra]) if sum(w for _, w in spectra) > 0 else None
+    power = np.average([_on(s, freq) for s, _ in spectra], axis=0, weights=weights)
+    return _of(first.step_hz, power, sum(s.segments for s, _ in spectra))
+
+
+@dataclass(frozen=True)
+class Line:
+    ratio: float  # the flight's amplitude there over the baseline's strongest nearby, both regularised
+    axis: str
+    freq_hz: float
+    level: float  # the flight's amplitude density there, m/s^2/sqrt(Hz)
+    baseline: float  # the baseline's strongest amplitude density within the tolerance
+
+
+def _smooth(power: F64) -> F64:
+    kernel = np.ones(SMOOTH_BINS) / SMOOTH_BINS
+    return np.array([np.convolve(row, kernel, mode="same") for row in power])
+
+
+def strongest_line(flight: Spectrum, baseline: Spectrum) -> Line | None:
+    """Where the flight's spectrum rises most above the baseline's, over the rotors' band.
+
+    Each density gets the baseline's median over the band added, so that a bin where the baseline is
+    nearly silent does not turn noise into a large ratio. None when the band holds no bin."""
+    freq = flight.freq_hz
+    nyquist = freq[-1]
+    band = freq >= min(LINE_MIN_HZ, nyquist / 2)
+    if not band.any():
+        return None
+    mine, ref = _smooth(flight.array()), _smooth(_on(baseline, freq))
+    lo = np.searchsorted(freq, freq * (1 - LINE_TOLERANCE) - flight.step_hz, side="left")
+    hi = np.searchsorted(freq, freq * (1 + LINE_TOLERANCE) + flight.step_hz, side="right")
+    nearby = np.array([[row[a:b].max() for a, b in zip(lo.tolist(), hi.tolist(), strict=True)] for row in ref])
+    floor = np.median(ref[:, band], axis=1, keepdims=True)
+    ratio = np.sqrt((mine[:, band] + floor) / (nearby[:, band] + floor))
+    k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    at = int(np.flatnonzero(band)[i])
+    return Line(float(ratio[k, i]), AXES[k], float(freq[at]), float(np.sqrt(mine[k, at])),
+                float(np.sqrt(nearby[k, at])))
