@@ -40,7 +40,8 @@ def pairs(frame: Airframe) -> tuple[list[Line], list[Line]]:
     for base_name, base in bases.items():
         if base is None:
             continue
-        others = [] if base_name in frame.whole else [(n, s, h_lines) for n, s in healthy.items() if n != base_name]
+        others = [] if base_name in frame.whole else [
+            (n, s, h_lines) for n, s in healthy.items() if n != base_name]
         for _, spec, into in others + [(n, s, d_lines) for n, s in damaged.items()]:
             line = None if spec is None else strongest_line(spec, base)
             if line is not None:
@@ -68,7 +69,8 @@ def main() -> None:
         frames += sim_fleets(args.sim, seed_list(args.sim_seeds), folder)
     print(f"Line ratio: amplitude over the baseline's strongest within the tolerance; damage above "
           f"{LINE_DAMAGE_RATIO:g}.\n")
-    print("| airframe | healthy pairs | healthy ratio | healthy above | damaged pairs | damaged ratio | damaged above |")
+    print("| airframe | healthy pairs | healthy ratio | healthy above | damaged pairs | damaged ratio "
+          "| damaged above |")
     print("|---|---|---|---|---|---|---|")
     totals = {"h": 0, "h_over": 0, "d": 0, "d_over": 0}
     for frame in frames:

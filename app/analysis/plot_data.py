@@ -11,13 +11,14 @@ import numpy as np
 import numpy.typing as npt
 
 from app.analysis.features import FlightFeatures
+from app.analysis.segments import AXES, Segments
+from app.analysis.spectrum import spectrum as engine_spectrum
 from app.logs.model import AccelStream, FlightLog, Series
 
 F64 = npt.NDArray[np.float64]
 FORMAT = 1
 MAX_POINTS = 1500  # buckets per series
 MAX_BINS = 256  # spectrum bins
-AXES = ("x", "y", "z")
 
 
 def _rounded(values: F64, decimals: int) -> list[float | None]:
@@ -48,22 +49,19 @@ def _series(t: F64, values: F64, decimals: int) -> dict[str, Any]:
     return out
 
 
-def spectrum(segments: F64, rate_hz: float) -> tuple[F64, F64]:
-    """Mean Hann-windowed periodogram of equal segments (n, samples): frequencies (Hz) and power
-    density ((m/s^2)^2/Hz), merged into at most ``MAX_BINS`` bins."""
-    samples = segments.shape[1]
-    window = np.hanning(samples)
-    centred = segments - segments.mean(axis=1, keepdims=True)
-    power = np.abs(np.fft.rfft(centred * window, axis=1)) ** 2
-    density: F64 = np.asarray(power.mean(axis=0) / (rate_hz * float((window**2).sum())), np.float64)
-    density[1:-1] *= 2.0  # one-sided
-    freqs: F64 = np.asarray(np.fft.rfftfreq(samples, 1.0 / rate_hz), np.float64)
+def spectrum(segments: Segments) -> tuple[F64, F64] | None:
+    """The engine's spectrum of the segments (the one the vibration-line signal compares), merged into at
+    most ``MAX_BINS`` bins: frequencies (Hz) and power density per axis ((m/s^2)^2/Hz, shape (3, bins))."""
+    spec = engine_spectrum(segments)
+    if spec is None:
+        return None
+    freqs, power = spec.freq_hz, spec.array()
     merge = int(np.ceil(freqs.size / MAX_BINS))
     if merge > 1:
         usable = freqs.size // merge * merge
         freqs = freqs[:usable].reshape(-1, merge).mean(axis=1)
-        density = density[:usable].reshape(-1, merge).mean(axis=1)
-    return freqs, density
+        power = power[:, :usable].reshape(len(AXES), -1, merge).mean(axis=2)
+    return freqs, power
 
 
 def _accel(stream: AccelStream) -> dict[str, Any]:
@@ -101,13 +99,14 @@ def plot_data(log: FlightLog, features: FlightFeatures) -> dict[str, Any]:
                            "modes": [[round(m.start_s, 3), round(m.end_s, 3), m.name] for m in log.modes],
                            "spectrum": None, "vibe": None, "motors": None, "altitude": None}
     segments = features.segments
-    if segments is not None and len(segments):
-        spectra = {axis: spectrum(segments.axes[axis], segments.rate_hz) for axis in AXES}
+    spec = spectrum(segments) if segments is not None else None
+    if segments is not None and spec is not None:
+        freqs, power = spec
         # in dB re 1 (m/s^2)^2/Hz: a line stands out of the floor whatever its size
         out["spectrum"] = {"name": f"{segments.source}[{segments.instance}]", "rate_hz": segments.rate_hz,
-                           "segments": len(segments), "f": _rounded(spectra["x"][0], 3),
-                           **{axis: _rounded(10 * np.log10(np.maximum(density, 1e-12)), 1)
-                              for axis, (_, density) in spectra.items()}}
+                           "segments": len(segments), "f": _rounded(freqs, 3),
+                           **{axis: _rounded(10 * np.log10(np.maximum(power[k], 1e-12)), 1)
+                              for k, axis in enumerate(AXES)}}
     if log.vibration:
         vibe = log.vibration[0]
         out["vibe"] = {"name": vibe.name, **_channels(vibe, ("x", "y", "z", "clip"), 3)}

@@ -21,8 +21,8 @@ import numpy.typing as npt
 from app.analysis.hover import HoverWindow
 from app.analysis.segments import Segments, cut_segments, segment_length
 from app.analysis.spectrum import Spectrum, strongest_line
-from app.analysis.spectrum import spectrum as spectrum_of
 from app.analysis.spectrum import combine as combine_spectra
+from app.analysis.spectrum import spectrum as spectrum_of
 from app.logs.model import AccelStream, FlightLog, Series
 
 F64 = npt.NDArray[np.float64]
@@ -276,13 +276,15 @@ def _line_signal(flight: Spectrum | None, base: Spectrum | None) -> Signal:
                       "the baseline has no vibration spectrum (built by an older engine: build it again)")
     line = strongest_line(flight, base)
     if line is None:
-        return Signal("rotor_line", None, None, "no_data", "the log's accelerometer is too slow for a spectrum")
+        return Signal("rotor_line", None, None, "no_data",
+                      "the log's accelerometer is too slow for a spectrum")
     says: Says = "damage" if line.ratio > LINE_DAMAGE_RATIO else "healthy"
     text = (f"the vibration at {line.freq_hz:.1f} Hz ({line.axis}) is {line.ratio:.1f} x the baseline's "
             f"strongest near there ({line.level:.3g} vs {line.baseline:.3g} m/s^2/sqrt(Hz))")
     if says == "healthy":
-        text = (f"no vibration line stands out: the largest rise, at {line.freq_hz:.1f} Hz ({line.axis}), is "
-                f"{line.ratio:.1f} x the baseline's, inside the healthy range (up to {LINE_DAMAGE_RATIO:g} x)")
+        text = (f"no vibration line stands out: the largest rise, at {line.freq_hz:.1f} Hz ({line.axis}), "
+                f"is {line.ratio:.1f} x the baseline's, inside the healthy range "
+                f"(up to {LINE_DAMAGE_RATIO:g} x)")
     return Signal("rotor_line", line.ratio, line.baseline, says, text)
 
 

@@ -37,7 +37,7 @@ class Spectrum:
 
     @property
     def freq_hz(self) -> F64:
-        return np.arange(len(self.power[0])) * self.step_hz
+        return np.arange(len(self.power[0]), dtype=np.float64) * self.step_hz
 
     def array(self) -> F64:
         return np.asarray(self.power, np.float64)
@@ -119,7 +119,8 @@ def strongest_line(flight: Spectrum, baseline: Spectrum) -> Line | None:
     mine, ref = _smooth(flight.array()), _smooth(_on(baseline, freq))
     lo = np.searchsorted(freq, freq * (1 - LINE_TOLERANCE) - flight.step_hz, side="left")
     hi = np.searchsorted(freq, freq * (1 + LINE_TOLERANCE) + flight.step_hz, side="right")
-    nearby = np.array([[row[a:b].max() for a, b in zip(lo.tolist(), hi.tolist(), strict=True)] for row in ref])
+    spans = list(zip(lo.tolist(), hi.tolist(), strict=True))
+    nearby = np.array([[row[a:b].max() for a, b in spans] for row in ref])
     floor = np.median(ref[:, band], axis=1, keepdims=True)
     ratio = np.sqrt((mine[:, band] + floor) / (nearby[:, band] + floor))
     k, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)

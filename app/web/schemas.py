@@ -121,10 +121,11 @@ class Signal(BaseModel):
     """One signal of the second opinion, measured against the same airframe's baseline."""
 
     name: Literal["motor_outputs", "rotor_line", "vibe", "accel_level"]
-    value: float | None = Field(description="motor_outputs: the hottest motor's share change (%); rotor_line: "
-                                            "the vibration amplitude where the flight's spectrum rises most "
-                                            "over the baseline's, as a ratio to it; vibe, accel_level: the "
-                                            "largest per-axis ratio to the baseline; null without data")
+    value: float | None = Field(description="motor_outputs: the hottest motor's share change (%); "
+                                            "rotor_line: the vibration amplitude where the flight's spectrum "
+                                            "rises most over the baseline's, as a ratio to it; vibe, "
+                                            "accel_level: the largest per-axis ratio to the baseline; null "
+                                            "without data")
     baseline: float | None = Field(description="the baseline's level there: that motor's share, the "
                                                "spectrum's amplitude density (m/s^2/sqrt(Hz)), VIBE or accel "
                                                "spread (m/s^2); null without data")

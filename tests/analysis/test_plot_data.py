@@ -10,6 +10,7 @@ import pytest
 
 from app.analysis.pipeline import features_for
 from app.analysis.plot_data import MAX_BINS, MAX_POINTS, envelope, plot_data, spectrum
+from app.analysis.segments import Segments
 from app.logs import read_log
 from tests.conftest import realdata_path
 
@@ -29,9 +30,14 @@ def test_the_spectrum_puts_a_line_at_its_frequency() -> None:
     rate = 400.0
     t = np.arange(40 * 800) / rate
     signal = 0.5 * np.sin(2 * np.pi * 96.0 * t) + np.random.default_rng(1).normal(0, 0.05, t.size)
-    freqs, density = spectrum(signal.reshape(40, 800), rate)
-    assert freqs.size <= MAX_BINS
-    assert freqs[np.argmax(density)] == pytest.approx(96.0, abs=1.0)
+    noise = np.random.default_rng(2).normal(0, 0.05, (3, 40, 800))
+    segments = Segments("IMU", 0, rate, {"x": signal.reshape(40, 800), "y": noise[1], "z": noise[2]})
+    spec = spectrum(segments)
+    assert spec is not None
+    freqs, density = spec
+    assert freqs.size <= MAX_BINS and density.shape == (3, freqs.size)
+    assert freqs[np.argmax(density[0])] == pytest.approx(96.0, abs=1.0)
+    assert density[0].max() > 100 * density[1].max()  # the line is on x alone
 
 
 @pytest.mark.realdata

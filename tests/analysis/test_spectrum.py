@@ -149,7 +149,8 @@ def test_one_half_of_a_healthy_flight_has_no_line_the_other_lacks(name: str) -> 
     windows = hover_windows(log)
     segs = cut_segments(stream, windows, segment_length(stream, 2.0))
     half = len(segs) // 2
-    first, second = (Segments(segs.source, segs.instance, segs.rate_hz, {a: d[sl] for a, d in segs.axes.items()})
+    first, second = (Segments(segs.source, segs.instance, segs.rate_hz,
+                              {a: d[sl] for a, d in segs.axes.items()})
                      for sl in (slice(0, half), slice(half, None)))
     for a, b in ((first, second), (second, first)):
         line = strongest_line(_spec(a), _spec(b))
