@@ -24,7 +24,7 @@ NO_HOVER = "parser/erlebrain_APM_22.BIN"  # flies in STABILIZE only
 AXES = {"x", "y", "z"}
 FLIGHT_KEYS = {"file", "status", "error", "hover_windows", "axes", "verdict", "reason", "evidence",
                "second_opinion", "suspect_rotor"}
-SIGNALS = ["motor_outputs", "vibe", "accel_level"]
+SIGNALS = ["motor_outputs", "rotor_line", "vibe", "accel_level"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 

@@ -195,7 +195,7 @@ def test_an_analysis_keeps_what_its_verdict_rests_on_and_a_baseline_its_strength
     evidence = scored.details["evidence"]
     assert evidence["used_s"] >= evidence["needed_s"] and evidence["windows"] == 1
     second = scored.details["second_opinion"]
-    assert [s["name"] for s in second["signals"]] == ["motor_outputs", "vibe", "accel_level"]
+    assert [s["name"] for s in second["signals"]] == ["motor_outputs", "rotor_line", "vibe", "accel_level"]
     assert {s["says"] for s in second["signals"]} == {"healthy"}  # the baseline's own flight
     assert scored.details["suspect_rotor"] is None  # a rotor is named only for a suspect or a fault
 

@@ -25,7 +25,7 @@ FLIGHT_KEYS = {"engine", "baseline", "file", "status", "error", "hover_windows",
 BASELINE_KEYS = {"id", "files", "log_ids", "note", "axes", "strength"}
 EVIDENCE_KEYS = {"steady_s", "windows", "segments", "used_s", "needed_s"}
 STRENGTH_KEYS = {"flights", "thin", "between_flight_std", "between_flight_measured", "advice"}
-SIGNALS = ["motor_outputs", "vibe", "accel_level"]
+SIGNALS = ["motor_outputs", "rotor_line", "vibe", "accel_level"]
 
 
 def _log(client: httpx.Client, log_id: int) -> dict[str, Any]:

@@ -359,13 +359,14 @@ def test_a_flight_page_tells_what_the_verdict_rests_on(server: Server, browsers:
     assert one(flight, "#advice")["data-sureness"] == {1: "moderate"}.get(len(said), "low")
     assert "weighted severity" in text(flight, "details#engine-reason .reason")
     signals = flight.select("#second-opinion ul.signals li")
-    assert [s["data-signal"] for s in signals] == ["motor_outputs", "vibe", "accel_level"]
+    assert [s["data-signal"] for s in signals] == ["motor_outputs", "rotor_line", "vibe", "accel_level"]
     for signal in signals:
         said = one(signal, ".opinion")
         words = {"damage": "agrees", "healthy": "disagrees"}  # with a suspect verdict
         assert said.get_text(strip=True) == words[str(signal["data-says"])] == said["data-opinion"]
         assert text(signal, ".signal-name") and text(signal, ".signal-text")
-    assert text(signals[1], ".signal-text").startswith("VIBE ")
+    assert text(signals[1], ".signal-text").startswith("The vibration at ")  # the simulated line
+    assert text(signals[2], ".signal-text").startswith("VIBE ")
     # the simulator drives its motors evenly: none stands out, and the page says why none is named
     rotor = text(flight, "#verdict #suspect-rotor")
     assert rotor.startswith("Which motor to inspect: No motor stands out")
