@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from app.analysis.segments import AXES, Segments
+from app.analysis.segments import AXES, Segments, evenly
 
 F64 = npt.NDArray[np.float64]
 # Rotor speed scales with the root of the thrust: a payload of +25 % moves it by 12 %.
@@ -25,6 +25,7 @@ LINE_TOLERANCE = 0.12
 LINE_MIN_HZ = 20.0
 SMOOTH_BINS = 3  # 1.5 Hz with 2 s segments: a rotor line wanders by about that within a hover
 MAX_BINS = 1024  # kept per axis; batch-sampled kHz streams are averaged down to this
+MAX_SEGMENTS = 128  # averaged, evenly spread over the flight, as many as a flight is scored on
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ def _of(step_hz: float, power: F64, segments: int) -> Spectrum:
 
 def spectrum(segments: Segments) -> Spectrum | None:
     """Welch's estimate over the segments (each its own mean removed, a Hann window); None without any."""
+    segments = evenly(segments, MAX_SEGMENTS)
     count, samples = segments.axes["z"].shape
     if not count or samples < 8:
         return None
