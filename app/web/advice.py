@@ -54,6 +54,10 @@ def _caveats(analysis: Analysis, baseline: Baseline | None) -> list[tuple[str, s
     if differ:
         found.append(("unconfirmed", ("Not confirmed by " if damaged else "Questioned by ")
                       + " and ".join(differ) + "."))
+    if damaged and any(s["name"] == "rotor_line" and s.get("says") == "damage" for s in signals):
+        found.append(("configuration", "A new vibration can also come from a new payload, battery or "
+                      "propeller type: if the drone flew loaded differently than in its baseline flights, "
+                      "make a baseline for this configuration."))
     return found
 
 

@@ -49,3 +49,13 @@ def test_each_caveat_lowers_how_sure_it_is_and_says_what_would_help() -> None:
 def test_no_advice_without_a_verdict() -> None:
     assert advise(None, None) is None
     assert advise(_analysis("unknown"), None) is None
+
+
+def test_a_vibration_line_the_baseline_lacks_asks_whether_the_load_changed() -> None:
+    signals = [{"name": "rotor_line", "says": "damage"}, {"name": "motor_outputs", "says": "no_data"}]
+    told = advise(_analysis("suspect", second_opinion={"signals": signals}), _baseline(3))
+    assert told is not None and told.sureness == "moderate"
+    (what, words), = told.caveats
+    assert what == "configuration" and "payload, battery or propeller type" in words
+    healthy = advise(_analysis("healthy", second_opinion={"signals": signals}), _baseline(3))
+    assert healthy is not None and "configuration" not in dict(healthy.caveats)
