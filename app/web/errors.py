@@ -14,6 +14,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse, Response
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeoutError
+from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.errors import (
@@ -29,6 +30,8 @@ from app.errors import (
     StoreUnavailableError,
     UploadTooLargeError,
 )
+from app.services.users import Principal
+from app.web.deps import LOGIN_KEY, identify
 from app.web.render import SECURITY_HEADERS
 
 log = logging.getLogger(__name__)
@@ -73,15 +76,29 @@ def wants_html(request: Request) -> bool:
     return not request.url.path.startswith("/api/") and "text/html" in request.headers.get("accept", "")
 
 
-def answer(request: Request, status: int, detail: str) -> Response:
+def _page_principal(request: Request, status: int) -> Principal | None:
+    """Who the error page is for, so that it keeps their navigation; None when the session has no
+    login, or the database cannot say (a 503 or 507 does not ask it again)."""
+    key = (request.scope.get("session") or {}).get(LOGIN_KEY)
+    if not isinstance(key, str) or status in (503, 507):
+        return None
+    try:
+        with request.app.state.session_factory() as session:
+            return identify(session, "", key, request.app.state.settings.session_max_age_s)
+    except (PropwatchError, OperationalError, PoolTimeoutError):
+        return None
+
+
+async def answer(request: Request, status: int, detail: str) -> Response:
     if wants_html(request):
         if status == 401:
             target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
             return RedirectResponse(f"/login?next={quote(target, safe='/')}", status_code=303)
+        principal = await run_in_threadpool(_page_principal, request, status)
         templates = request.app.state.templates
         page: Response = templates.TemplateResponse(
-            request, "error.html", {"status": status, "detail": detail}, status_code=status,
-            headers=SECURITY_HEADERS)
+            request, "error.html", {"status": status, "detail": detail, "principal": principal},
+            status_code=status, headers=SECURITY_HEADERS)
         return page
     headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
     return JSONResponse({"detail": detail}, status_code=status, headers=headers)
@@ -115,7 +132,7 @@ def missing_thing(err: RequestValidationError) -> str | None:
 def install(app: FastAPI) -> None:
     @app.exception_handler(PropwatchError)
     async def _propwatch_error(request: Request, err: PropwatchError) -> Response:
-        return answer(request, status_of(err), str(err))
+        return await answer(request, status_of(err), str(err))
 
     # unknown paths and wrong methods: a page for browsers, {"detail"} for scripts
     @app.exception_handler(StarletteHTTPException)
@@ -123,7 +140,7 @@ def install(app: FastAPI) -> None:
         detail = err.detail if isinstance(err.detail, str) else "the request cannot be served"
         if err.status_code == 404 and detail == "Not Found":
             detail = f"there is nothing at {request.url.path}"
-        response = answer(request, err.status_code, detail)
+        response = await answer(request, err.status_code, detail)
         for name, value in (err.headers or {}).items():
             response.headers.setdefault(name, value)
         return response
@@ -134,9 +151,9 @@ def install(app: FastAPI) -> None:
     async def _database_error(request: Request, err: Exception) -> Response:
         if disk_full(err):
             log.error("%s %s: the database's disk is full", request.method, request.url.path, exc_info=err)
-            return answer(request, 507, DISK_FULL)
+            return await answer(request, 507, DISK_FULL)
         log.error("%s %s: the database cannot be used", request.method, request.url.path, exc_info=err)
-        return answer(request, 503, UNAVAILABLE)
+        return await answer(request, 503, UNAVAILABLE)
 
     # a file the server writes on the way (a form's spooled upload) finds the data dir's disk full
     @app.exception_handler(OSError)
@@ -144,14 +161,14 @@ def install(app: FastAPI) -> None:
         if err.errno != errno.ENOSPC:
             raise err
         log.error("%s %s: the data dir's disk is full", request.method, request.url.path)
-        return answer(request, 507, DISK_FULL)
+        return await answer(request, 507, DISK_FULL)
 
     # the contract's errors are {"detail": str}; FastAPI's own would be a list of objects
     @app.exception_handler(RequestValidationError)
     async def _validation_error(request: Request, err: RequestValidationError) -> Response:
         missing = missing_thing(err)
         if missing is not None:
-            return answer(request, 404, missing)
+            return await answer(request, 404, missing)
         # text that holds control characters (app.web.schemas.Text) is bad input, as a bad name is
         bad_text = all(item.get("type") == "control_characters" for item in err.errors())
-        return answer(request, 400 if bad_text else 422, validation_detail(err))
+        return await answer(request, 400 if bad_text else 422, validation_detail(err))

@@ -53,7 +53,7 @@ def upload_gate(factory: sessionmaker[Session], max_age_s: float) -> Gate:
         if status == 401 and request.url.path == "/upload":  # the page's form: back to the login
             response: Response = RedirectResponse("/login?next=/upload", status_code=303)
         else:
-            response = answer(request, status, detail)
+            response = await answer(request, status, detail)
         response.headers["connection"] = "close"  # the body it came with is not read
         return response
 

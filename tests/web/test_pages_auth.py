@@ -89,6 +89,18 @@ def test_unknown_pages_are_an_error_page_for_browsers_and_detail_for_scripts(ser
     assert missing.status_code == 404 and missing.json() == {"detail": "there is nothing at /api/v1/nothing"}
 
 
+@pytest.mark.parametrize(("role", "links"), [("viewer", ["/"]), ("maintainer", ["/", "/upload"]),
+                                           ("admin", ["/", "/upload", "/admin/users", "/admin/tokens"])])
+def test_an_error_page_keeps_the_navigation_of_who_is_logged_in(server: Server, browsers: Browsers, role: str,
+                                                                links: list[str]) -> None:
+    client = logged_in(server, browsers, role)
+    for path in ("/no/such/page", "/flights/999999", "/airframes/999999"):
+        page = soup(client.get(path))
+        assert [a["href"] for a in page.select("nav[aria-label=main] a")] == links, path
+        assert text(page, ".who .role") == role
+        assert page.select(".who form[action='/logout']")
+
+
 def test_login_returns_to_the_page_asked_for(server: Server, browsers: Browsers) -> None:
     server.user("mo", "maintainer")
     client = browsers()
