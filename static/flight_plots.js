@@ -122,21 +122,22 @@
          {axes: [{label: "Hz"}, {label: "dB", size: 56}], cursor: {}});
   }
 
-  function paramTable(params) {
-    var details = document.getElementById("params");
-    var names = Object.keys(params || {});
-    if (!details || !names.length) return;
+  // a folded table filled the first time it is opened: a log holds hundreds of parameters
+  function lazyTable(id, rows, total) {
+    var details = document.getElementById(id);
+    if (!details || !rows.length) return;
     details.hidden = false;
-    details.querySelector(".count").textContent = names.length;
+    details.querySelector(".count").textContent = total > rows.length ? rows.length + " of " + total : rows.length;
     details.addEventListener("toggle", function () {
       var body = details.querySelector("tbody");
       if (!details.open || body.childElementCount) return;
-      names.forEach(function (name) {
+      rows.forEach(function (cells) {
         var row = document.createElement("tr");
-        var key = document.createElement("td"), value = document.createElement("td");
-        key.textContent = name;
-        value.textContent = String(params[name]);
-        row.append(key, value);
+        cells.forEach(function (cell) {
+          var td = document.createElement("td");
+          td.textContent = cell === null ? "–" : String(cell);
+          row.appendChild(td);
+        });
         body.appendChild(row);
       });
     });
@@ -186,7 +187,10 @@
       if (plots.altitude) {
         draw(document.getElementById("plot-altitude"), envelopeData([["altitude", plots.altitude, "#374151"]]), "m", true);
       }
-      paramTable(plots.params);
+      var params = plots.params || {};
+      lazyTable("params", Object.keys(params).map(function (name) { return [name, params[name]]; }));
+      var messages = plots.messages;
+      if (messages) lazyTable("messages", messages.rows, messages.total);
     });
 
   var resizing = null;

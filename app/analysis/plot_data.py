@@ -19,6 +19,7 @@ F64 = npt.NDArray[np.float64]
 FORMAT = 1
 MAX_POINTS = 1500  # buckets per series
 MAX_BINS = 256  # spectrum bins
+MAX_MESSAGES = 1000  # the first ones: boot, arming and the first failsafes are what a crew looks for
 
 
 def _rounded(values: F64, decimals: int) -> list[float | None]:
@@ -112,6 +113,9 @@ def plot_data(log: FlightLog, features: FlightFeatures) -> dict[str, Any]:
         out["vibe"] = {"name": vibe.name, **_channels(vibe, ("x", "y", "z", "clip"), 3)}
     if log.motors_pwm is not None:
         out["motors"] = _motors(log.motors_pwm, features.motors)
+    if log.messages:
+        out["messages"] = {"total": len(log.messages),
+                           "rows": [[t, text] for t, text in log.messages[:MAX_MESSAGES]]}
     out["params"] = {name: float(f"{value:.6g}") for name, value in sorted(log.params.items())
                      if np.isfinite(value)}
     if log.altitude_m is not None:

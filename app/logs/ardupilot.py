@@ -67,6 +67,16 @@ class _Builder:
         return None
 
 
+def _messages(msg: MessageTable | None, b: _Builder) -> list[tuple[float | None, str]]:
+    if msg is None or not msg.has("Message") or not len(msg):
+        return []
+    texts = [str(m).strip() for m in msg.columns["Message"]]
+    t_us = b.times(msg)
+    if t_us is None:
+        return [(None, text) for text in texts]
+    return [(round(float(s), 3) + 0.0, text) for s, text in zip(b.seconds(t_us).tolist(), texts, strict=True)]
+
+
 def _start_us(ms: MessageSet, accel_t: list[I64]) -> int:
     """The log's time origin: the earliest plausible timestamp of the streams the analysis reads."""
     stamps = list(accel_t)
@@ -225,7 +235,8 @@ def flight_log(ms: MessageSet, path: str, fmt: LogFormat) -> FlightLog:
         ground_speed_mps=b.series(["GPS"], ["Spd"], "m/s", where=("I", 0)),
         attitude_deg=b.series(["ATT"], ["Roll", "Pitch", "Yaw"], "deg"),
         motors_pwm=_motors(b),
-        vibration=_vibration(ms, b), params=params, utc_start=_utc_start(ms, b), warnings=warnings,
+        vibration=_vibration(ms, b), params=params, messages=_messages(msg, b),
+        utc_start=_utc_start(ms, b), warnings=warnings,
     )
     for s in (log.throttle, log.altitude_m, log.velocity_ned_mps, log.attitude_deg):
         if s is not None and len(s):

@@ -115,6 +115,9 @@ class FlightLog:
     motors_pwm: Series | None = None
     vibration: list[Series] = field(default_factory=list)
     params: dict[str, float] = field(default_factory=dict)
+    # the autopilot's text messages (DataFlash MSG, MAVLink STATUSTEXT, ULog logged messages):
+    # seconds since the log start (None where the log gives no time) and the text
+    messages: list[tuple[float | None, str]] = field(default_factory=list)
     utc_start: datetime | None = None
     warnings: list[str] = field(default_factory=list)
 

@@ -93,6 +93,9 @@ def read_tlog(path: str) -> FlightLog:
     else:
         log.modes, log.armed = _modes(hb, log.identity, start_us, duration_s, warnings)
     _telemetry(log, tables, warnings)
+    if (st := tables.get("STATUSTEXT")) is not None:
+        log.messages = [(round((int(t) - start_us) / 1e6, 3) + 0.0, _text(raw))
+                        for t, raw in zip(st.t_us.tolist(), st.cols["text"].tolist(), strict=True)]
     first_record_us = int(frames.record_us[min(int(t.order[0]) for t in tables.values())])
     log.utc_start = _utc_start(tables.get("SYSTEM_TIME"), start_us, first_record_us)
     return log

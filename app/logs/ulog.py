@@ -265,6 +265,11 @@ def _identity(info: dict[str, Any], params: dict[str, float]) -> Identity:
     )
 
 
+def _messages(ulog: Any, start_us: int) -> list[tuple[float | None, str]]:
+    return [(round((int(m.timestamp) - start_us) / 1e6, 3) + 0.0, str(m.message).strip())
+            for m in ulog.logged_messages]
+
+
 def read_ulog(path: str) -> FlightLog:
     """A FlightLog from a PX4 ULog file. Raises LogFormatError when the file yields no data."""
     ulog = _parse(path)
@@ -318,5 +323,5 @@ def read_ulog(path: str) -> FlightLog:
         path=path, format="ulog", start_us=r.start_us, duration_s=duration, identity=identity, accel=accel,
         modes=modes, armed=armed, throttle=throttle, altitude_m=altitude, climb_rate_mps=climb,
         velocity_ned_mps=velocity, ground_speed_mps=ground, attitude_deg=attitude, motors_pwm=motors,
-        params=params, utc_start=utc, warnings=r.warnings,
+        params=params, messages=_messages(ulog, r.start_us), utc_start=utc, warnings=r.warnings,
     )

@@ -61,3 +61,22 @@ def test_real_logs_give_the_plots_they_hold(name: str, expected: set[str]) -> No
     if data["motors"] is not None and name.startswith("propcut"):
         assert data["motors"]["channels"] == ["motor 1", "motor 2", "motor 3", "motor 4"]  # a quad of 14
     assert len(data["params"]) > 10 or name.startswith("tlog")
+    messages = data.get("messages")
+    assert messages is not None and messages["total"] >= len(messages["rows"]) > 0
+    t, first = messages["rows"][0]
+    assert t is None or t > -1.0  # a PX4 log may hold a message stamped just before its first sample
+    assert first and all(isinstance(text, str) for _, text in messages["rows"])
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize(("name", "first"), [
+    ("propcut/good_prop_hover_1.BIN", "ArduCopter V4.1.3 (2fb939a1)"),
+    ("tlog/mission1_2018-09-17_16-44-06.tlog", "APM:Copter V3.5.7 (b11c6af3)"),
+    ("ulog/sample_log_small.ulg", "[commander] Takeoff detected"),
+])
+def test_the_autopilots_messages_are_kept_in_order_with_their_times(name: str, first: str) -> None:
+    log = read_log(realdata_path(name))
+    assert log.messages and log.messages[0][1] == first
+    times = [t for t, _ in log.messages if t is not None]
+    assert times == sorted(times) and 0.0 <= times[0] and times[-1] <= log.duration_s + 1.0
+    assert not read_log(realdata_path("csv/hexaF550_M1_Hnominal_inertial.csv")).messages

@@ -16,6 +16,7 @@ from urllib.parse import urlsplit
 
 import pytest
 from playwright.sync_api import Browser, Page, sync_playwright
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from app.db.engine import session_scope
 from app.db.models import FlightLog
@@ -121,6 +122,18 @@ def _flight_plots(page: Page, label: str) -> list[str]:
         found.append(f"{label}: the spectrum has no baseline ({legend!r})")
     if not page.is_visible("#mode-strip .mode"):
         found.append(f"{label}: no flight-mode strip")
+    for folded in ("params", "messages"):  # filled when opened, and still within the page's width
+        page.click(f"#{folded} summary")
+        try:  # filled by the toggle event, which fires after the click
+            page.wait_for_selector(f"#{folded} tbody tr", timeout=5000)
+        except PlaywrightTimeout:
+            found.append(f"{label}: the {folded} table stays empty when opened")
+    first = page.inner_text("#messages tbody tr:first-child td:last-child")
+    if not first.startswith("ArduCopter V4.1.3"):
+        found.append(f"{label}: the first message is {first!r}, not the firmware banner")
+    width = int(page.evaluate("window.innerWidth"))
+    if int(page.evaluate("document.documentElement.scrollWidth")) > width:
+        found.append(f"{label}: wider than {width} px with the parameters and messages open")
     return found
 
 
