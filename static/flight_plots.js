@@ -1,6 +1,7 @@
 // The flight page's plots, drawn with uPlot (static/vendor/uplot, served by the app): the accelerometer
-// with the steady stretches shaded, its vibration spectrum beside the baseline's, VIBE and clipping,
-// motor outputs, altitude and the flight modes; parameters on demand. Data: GET /api/v1/logs/{id}/plots.
+// with the steady stretches shaded, its vibration spectrum beside the baseline's, a spectrogram of the
+// whole flight, VIBE and clipping, motor outputs, altitude and the flight modes; parameters and the
+// autopilot's messages on demand. Data: GET /api/v1/logs/{id}/plots.
 (function () {
   "use strict";
   var section = document.getElementById("plots");
@@ -122,6 +123,51 @@
          {axes: [{label: "Hz"}, {label: "dB", size: 56}], cursor: {}});
   }
 
+  // dark blue (quiet) through teal to yellow (strong), 5 stops
+  var HEAT = [[13, 8, 135], [84, 2, 163], [33, 145, 140], [122, 209, 81], [253, 231, 37]];
+  function heat(v) {
+    var x = Math.min(Math.max(v, 0), 1) * (HEAT.length - 1), i = Math.min(Math.floor(x), HEAT.length - 2);
+    var a = HEAT[i], b = HEAT[i + 1], w = x - i;
+    return "rgb(" + [0, 1, 2].map(function (k) { return Math.round(a[k] + w * (b[k] - a[k])); }).join(",") + ")";
+  }
+
+  function quantile(values, q) {
+    var sorted = values.slice().sort(function (a, b) { return a - b; });
+    return sorted[Math.min(sorted.length - 1, Math.floor(q * sorted.length))];
+  }
+
+  // time along x (zooms with the other plots), frequency up, colour the power of the three axes together
+  function spectrogramChart(sg) {
+    var figure = document.getElementById("plot-spectrogram");
+    var flat = [].concat.apply([], sg.db);
+    var low = quantile(flat, 0.05), high = quantile(flat, 0.995);
+    var half = sg.window_s / 2, df = sg.f.length > 1 ? sg.f[1] - sg.f[0] : 1;
+    var top = sg.f[sg.f.length - 1] + df / 2;
+    function paint(u) {
+      var ctx = u.ctx, shown = u.scales.x;
+      ctx.save();
+      ctx.beginPath();
+      ctx.rect(u.bbox.left, u.bbox.top, u.bbox.width, u.bbox.height);
+      ctx.clip();
+      sg.t.forEach(function (t, i) {
+        if (t + half < shown.min || t - half > shown.max) return;
+        var left = u.valToPos(t - half, "x", true), right = u.valToPos(t + half, "x", true);
+        sg.f.forEach(function (f, j) {
+          var y0 = u.valToPos(f + df / 2, "y", true), y1 = u.valToPos(f - df / 2, "y", true);
+          ctx.fillStyle = heat((sg.db[i][j] - low) / Math.max(high - low, 1));
+          ctx.fillRect(left, y0, Math.max(1, right - left + 0.5), Math.max(1, y1 - y0 + 0.5));
+        });
+      });
+      ctx.restore();
+    }
+    figure.querySelector(".note").textContent = sg.name + " at " + Math.round(sg.rate_hz) + " Hz, windows of " +
+      sg.window_s.toFixed(2) + " s; colour from " + low + " dB (dark) to " + high + " dB (yellow)";
+    draw(figure, {data: [sg.t, sg.t.map(function () { return null; })],
+                  series: [{label: "time (s)"}, {label: "Hz", show: false}], bands: []}, "Hz", false,
+         {scales: {x: {time: false}, y: {auto: false, range: [0, top]}}, hooks: {draw: [paint]},
+          axes: [{label: "s"}, {label: "Hz", size: 56}], legend: {show: false}});
+  }
+
   // a folded table filled the first time it is opened: a log holds hundreds of parameters
   function lazyTable(id, rows, total) {
     var details = document.getElementById(id);
@@ -167,6 +213,7 @@
           return p && p.spectrum;
         })));
       }
+      if (plots.spectrogram) spectrogramChart(plots.spectrogram);
       if (plots.vibe) {
         var v = plots.vibe;
         var made = envelopeData(["x", "y", "z"].filter(function (k) { return v[k]; }).map(function (k) {

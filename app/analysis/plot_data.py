@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.analysis.features import FlightFeatures
-from app.analysis.segments import AXES, Segments
+from app.analysis.segments import AXES, Segments, contiguous_runs, segment_length
 from app.analysis.spectrum import spectrum as engine_spectrum
 from app.logs.model import AccelStream, FlightLog, Series
 
@@ -19,6 +19,10 @@ F64 = npt.NDArray[np.float64]
 FORMAT = 1
 MAX_POINTS = 1500  # buckets per series
 MAX_BINS = 256  # spectrum bins
+# A spectrogram needs the rotors' band, or a fair part of its aliases: not telemetry's few hertz.
+MIN_SPECTROGRAM_HZ = 50.0
+SPECTROGRAM_COLUMNS = 480  # at most, evenly spread over the flight
+SPECTROGRAM_BINS = 128
 MAX_MESSAGES = 1000  # the first ones: boot, arming and the first failsafes are what a crew looks for
 
 
@@ -65,6 +69,38 @@ def spectrum(segments: Segments) -> tuple[F64, F64] | None:
     return freqs, power
 
 
+def spectrogram(stream: AccelStream) -> dict[str, Any] | None:
+    """The vibration over the whole log: power of the three axes together (dB re 1 (m/s^2)^2/Hz) in
+    1 s Hann windows (a batch's length where batches are shorter), at most ``SPECTROGRAM_COLUMNS`` of
+    them evenly spread, none across a gap. None for a stream too slow or too short."""
+    rate = stream.rate_hz
+    length = segment_length(stream, 1.0) if rate >= MIN_SPECTROGRAM_HZ else 0
+    if length < 16:
+        return None
+    starts, ends = contiguous_runs(stream.t_s, rate)
+    first = np.concatenate([np.arange(a, b - length + 1, length) for a, b in zip(starts, ends, strict=True)])
+    if not first.size:
+        return None
+    if first.size > SPECTROGRAM_COLUMNS:
+        first = first[np.linspace(0, first.size - 1, SPECTROGRAM_COLUMNS).round().astype(np.intp)]
+    pieces = stream.accel_mps2[first[:, None] + np.arange(length)].astype(np.float64)  # (columns, n, 3)
+    pieces -= pieces.mean(axis=1, keepdims=True)
+    window = np.hanning(length)
+    spec = np.fft.rfft(pieces * window[None, :, None], axis=1)
+    power = (spec.real**2 + spec.imag**2).sum(axis=2) * (2.0 / (rate * float(window @ window)))
+    freqs: F64 = np.fft.rfftfreq(length, 1.0 / rate)
+    merge = int(np.ceil(freqs.size / SPECTROGRAM_BINS))
+    if merge > 1:
+        usable = freqs.size // merge * merge
+        freqs = freqs[:usable].reshape(-1, merge).mean(axis=1)
+        power = power[:, :usable].reshape(power.shape[0], -1, merge).mean(axis=2)
+    db = np.round(10 * np.log10(np.maximum(power, 1e-12))).astype(int)
+    centres = stream.t_s[first] + (length / 2) / rate
+    return {"name": f"{stream.source}[{stream.instance}]", "rate_hz": round(rate, 2),
+            "window_s": round(length / rate, 4), "t": _rounded(centres, 3), "f": _rounded(freqs, 2),
+            "db": db.tolist()}
+
+
 def _accel(stream: AccelStream) -> dict[str, Any]:
     """Each axis about its median: gravity would put z 10 m/s^2 away and squash the vibration."""
     values = stream.accel_mps2.astype(np.float64)
@@ -98,7 +134,8 @@ def plot_data(log: FlightLog, features: FlightFeatures) -> dict[str, Any]:
     out: dict[str, Any] = {"format": FORMAT, "duration_s": round(log.duration_s, 3),
                            "accel": _accel(used) if used is not None and len(used) else None,
                            "modes": [[round(m.start_s, 3), round(m.end_s, 3), m.name] for m in log.modes],
-                           "spectrum": None, "vibe": None, "motors": None, "altitude": None}
+                           "spectrum": None, "vibe": None, "motors": None, "altitude": None,
+                           "spectrogram": spectrogram(used) if used is not None and len(used) > 1 else None}
     segments = features.segments
     spec = spectrum(segments) if segments is not None else None
     if segments is not None and spec is not None:

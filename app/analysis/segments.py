@@ -28,7 +28,7 @@ class Segments:
         return int(self.axes["z"].shape[0])
 
 
-def _runs(t: npt.NDArray[np.float64], rate: float) -> tuple[list[int], list[int]]:
+def contiguous_runs(t: npt.NDArray[np.float64], rate: float) -> tuple[list[int], list[int]]:
     """Start and end indices of the stretches without a gap (batch-sampled streams have many)."""
     gap = np.flatnonzero(np.diff(t) > 2.5 / rate) + 1
     return np.concatenate([[0], gap]).tolist(), np.concatenate([gap, [t.size]]).tolist()
@@ -43,7 +43,7 @@ def segment_length(stream: AccelStream, segment_s: float) -> int:
     if rate <= 0 or stream.t_s.size < 2:
         return 0
     wanted = int(round(segment_s * rate))
-    starts, ends = _runs(stream.t_s, rate)
+    starts, ends = contiguous_runs(stream.t_s, rate)
     lengths = np.sort(np.subtract(ends, starts))
     typical = int(lengths[np.searchsorted(np.cumsum(lengths), lengths.sum() / 2)])
     return min(wanted, typical)
@@ -60,7 +60,7 @@ def cut_segments(stream: AccelStream, windows: list[HoverWindow], length: int,
     rate = stream.rate_hz if rate_hz is None else rate_hz
     if length >= MIN_SAMPLES:
         t = stream.t_s
-        starts, ends = _runs(t, rate)
+        starts, ends = contiguous_runs(t, rate)
         for w in windows:
             lo, hi = np.searchsorted(t, [w.start_s, w.end_s])
             for rs, re_ in zip(starts, ends, strict=True):

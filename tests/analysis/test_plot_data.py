@@ -9,9 +9,18 @@ import numpy as np
 import pytest
 
 from app.analysis.pipeline import features_for
-from app.analysis.plot_data import MAX_BINS, MAX_POINTS, envelope, plot_data, spectrum
+from app.analysis.plot_data import (
+    MAX_BINS,
+    MAX_POINTS,
+    SPECTROGRAM_BINS,
+    envelope,
+    plot_data,
+    spectrogram,
+    spectrum,
+)
 from app.analysis.segments import Segments
 from app.logs import read_log
+from app.logs.model import AccelStream
 from tests.conftest import realdata_path
 
 
@@ -53,6 +62,7 @@ def test_real_logs_give_the_plots_they_hold(name: str, expected: set[str]) -> No
     json.dumps(data, allow_nan=False)  # what the store keeps
     held = {k for k in ("accel", "spectrum", "vibe", "motors", "altitude") if data[k] is not None}
     assert held == expected
+    assert (data["spectrogram"] is not None) == name.startswith("ulog")  # the others log 25 Hz or less
     accel = data["accel"]
     assert len(accel["x"]["t"]) <= MAX_POINTS and len(accel["x"]["min"]) == len(accel["x"]["t"])
     z = accel["z"]
@@ -80,3 +90,20 @@ def test_the_autopilots_messages_are_kept_in_order_with_their_times(name: str, f
     times = [t for t, _ in log.messages if t is not None]
     assert times == sorted(times) and 0.0 <= times[0] and times[-1] <= log.duration_s + 1.0
     assert not read_log(realdata_path("csv/hexaF550_M1_Hnominal_inertial.csv")).messages
+
+
+def test_a_spectrogram_shows_a_line_where_and_when_it_is() -> None:
+    rate = 400.0
+    t = np.arange(0.0, 60.0, 1 / rate)
+    rng = np.random.default_rng(3)
+    accel = rng.normal(0.0, 0.05, (t.size, 3))
+    accel[t >= 30.0, 0] += np.sin(2 * np.pi * 96.0 * t[t >= 30.0])  # a line from 30 s on
+    stream = AccelStream("IMU", 0, t, accel.astype(np.float32))
+    sg = spectrogram(stream)
+    assert sg is not None and sg["window_s"] == pytest.approx(1.0)
+    assert len(sg["t"]) == 60 and len(sg["f"]) <= SPECTROGRAM_BINS
+    db, f = np.array(sg["db"]), np.array(sg["f"])
+    line = int(np.argmin(np.abs(f - 96.0)))
+    late, early = np.array(sg["t"]) > 31.0, np.array(sg["t"]) < 29.0
+    assert (db[late].argmax(axis=1) == line).all() and db[late, line].min() > db[early, line].max() + 20
+    assert spectrogram(AccelStream("IMU", 0, t[::16], accel[::16].astype(np.float32))) is None  # 25 Hz

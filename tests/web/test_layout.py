@@ -107,6 +107,8 @@ def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_request
                 problems += _check(page, f"{name}@{width}", width, errors, outside)
                 if name == "flight":
                     problems += _flight_plots(page, f"{name}@{width}")
+                if name == "flight-ulog":
+                    problems += _spectrogram(page, f"{name}@{width}")
                 if name == "airframe":
                     problems += _history_chart(page, server, f"{name}@{width}")
             context.close()
@@ -122,6 +124,8 @@ def _flight_plots(page: Page, label: str) -> list[str]:
         found.append(f"{label}: the spectrum has no baseline ({legend!r})")
     if not page.is_visible("#mode-strip .mode"):
         found.append(f"{label}: no flight-mode strip")
+    if page.is_visible("#plot-spectrogram"):
+        found.append(f"{label}: a spectrogram of a 25 Hz stream")
     for folded in ("params", "messages"):  # filled when opened, and still within the page's width
         page.click(f"#{folded} summary")
         try:  # filled by the toggle event, which fires after the click
@@ -135,6 +139,17 @@ def _flight_plots(page: Page, label: str) -> list[str]:
     if int(page.evaluate("document.documentElement.scrollWidth")) > width:
         found.append(f"{label}: wider than {width} px with the parameters and messages open")
     return found
+
+
+def _spectrogram(page: Page, label: str) -> list[str]:
+    """A 222 Hz log's spectrogram: painted over the plot area (not blank), and a 25 Hz one has none."""
+    if not page.is_visible("#plot-spectrogram canvas"):
+        return [f"{label}: no spectrogram"]
+    painted = page.evaluate("""() => {
+        const c = document.querySelector('#plot-spectrogram canvas'), ctx = c.getContext('2d');
+        const d = ctx.getImageData(Math.floor(c.width / 2), Math.floor(c.height / 3), 1, 1).data;
+        return d[3] > 0 && !(d[0] > 240 && d[1] > 240 && d[2] > 240); }""")
+    return [] if painted else [f"{label}: the spectrogram's middle is blank"]
 
 
 def _history_chart(page: Page, server: Server, label: str) -> list[str]:
