@@ -88,7 +88,7 @@ def spectrogram(stream: AccelStream) -> dict[str, Any] | None:
     window = np.hanning(length)
     spec = np.fft.rfft(pieces * window[None, :, None], axis=1)
     power = (spec.real**2 + spec.imag**2).sum(axis=2) * (2.0 / (rate * float(window @ window)))
-    freqs: F64 = np.fft.rfftfreq(length, 1.0 / rate)
+    freqs = np.asarray(np.fft.rfftfreq(length, 1.0 / rate), np.float64)
     merge = int(np.ceil(freqs.size / SPECTROGRAM_BINS))
     if merge > 1:
         usable = freqs.size // merge * merge
