@@ -13,6 +13,7 @@ import numpy.typing as npt
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.baseline import AxisBaseline, Range, build_axis, greys, pattern, robust_range
+from app.analysis.display import density
 from app.analysis.evidence import Evidence, unknown_reason
 from app.analysis.features import Cut, FlightFeatures, extract
 from app.analysis.hover import HoverConfig, HoverWindow
@@ -71,6 +72,7 @@ class Baseline:
     axes: dict[str, AxisBaseline]
     flight_segments: tuple[int, ...] = ()  # each baseline flight's hover segments, in ``files`` order
     rotors: RotorSummary | None = None  # motor balance, VIBE and accel level of the healthy flights
+    display: dict[str, U8] = field(default_factory=dict)  # per axis, for pictures (app.analysis.display)
 
     @property
     def group_size(self) -> int:
@@ -114,6 +116,7 @@ class FlightResult:
     stream: str | None
     evidence: Evidence | None = None
     second: SecondOpinion | None = None
+    display: dict[str, U8] = field(default_factory=dict)  # per axis, for pictures (app.analysis.display)
 
 
 def _group_size(cfg: AnalysisConfig, samples: int, rate_hz: float) -> int:
@@ -193,14 +196,16 @@ def _baseline(flight: Callable[[int, str | None, int], FlightFeatures], count: i
         seconds = samples / rate
         raise AnalysisError(f"the baseline flights hold {count * seconds:.0f} s of hover segments; "
                             f"a baseline needs 2 groups of {group * seconds:.0f} s")
-    axes = {}
+    axes, display = {}, {}
     for axis, prior in zip(AXES, cfg.between_prior, strict=True):
         data = np.concatenate([p.axes[axis] for p in parts])
         value_range = robust_range(data) if cfg.mode == "baseline" else Range()
         axes[axis] = build_axis(data, cfg.sdp, value_range, group_size=group, between_ratio=prior,
                                 between_floor=cfg.between_floor, k_fault=cfg.k_fault, k_suspect=cfg.k_suspect,
                                 flights=[len(p) for p in parts], prior_weight=cfg.prior_weight)
-    return Baseline(tuple(files), parts[0].source, rate, samples, cfg, axes, tuple(sizes), combine(summaries))
+        display[axis] = density(data, cfg.sdp, value_range)
+    return Baseline(tuple(files), parts[0].source, rate, samples, cfg, axes, tuple(sizes), combine(summaries),
+                    display)
 
 
 def cut_of(cfg: AnalysisConfig) -> Cut:
@@ -254,18 +259,20 @@ def score_features(features: FlightFeatures, baseline: Baseline) -> FlightResult
                             None, evidence)
     groups = len(segs) / group  # independent groups; the sliding ones overlap
 
-    def score(axis: str) -> tuple[AxisScore, U8]:
+    def score(axis: str) -> tuple[AxisScore, U8, U8]:
         ref = baseline.axes[axis]
         grey = greys(segs.axes[axis], cfg.sdp, ref.value_range)
         sims = ref.group_similarities(grey)
         return (AxisScore(float(np.median(sims)), ref.threshold(groups), ref.suspect_below(groups),
-                          tuple(sims), len(segs)), pattern(grey.sum(axis=0), len(grey)))
+                          tuple(sims), len(segs)), pattern(grey.sum(axis=0), len(grey)),
+                density(segs.axes[axis], cfg.sdp, ref.value_range))
 
     # the axes are independent and numpy/OpenCV release the GIL in their loops: one thread each
     with ThreadPoolExecutor(max_workers=len(AXES)) as pool:
         scored = dict(zip(AXES, pool.map(score, AXES), strict=True))
-    scores = {axis: s for axis, (s, _) in scored.items()}
-    binaries = {axis: b for axis, (_, b) in scored.items()}
+    scores = {axis: s for axis, (s, _, _) in scored.items()}
+    binaries = {axis: b for axis, (_, b, _) in scored.items()}
+    display = {axis: d for axis, (_, _, d) in scored.items()}
     assert features.rotors is not None  # summarised wherever there are segments
     second = second_opinion(features.rotors, baseline.rotors, features.motors)
     verdict, reason = with_second_opinion(*flight_verdict(scores, thin=baseline.thin), second)
@@ -274,7 +281,7 @@ def score_features(features: FlightFeatures, baseline: Baseline) -> FlightResult
         reason += f"; scored on {segs.source}, the baseline was built on {baseline.source}"
     reason += "; " + agreement(verdict, second)
     return FlightResult(features.file, windows, verdict, reason, scores, binaries, stream_text, evidence,
-                        second)
+                        second, display)
 
 
 def with_second_opinion(verdict: FlightVerdict, reason: str,

@@ -2,10 +2,13 @@
 between them, with its score.
 
 Layout (pixels): a label row of HEADER_PX, then three panels of PANEL_PX (this flight, the baseline,
-the difference) with SEPARATOR_PX grey bars between them and their labels, then, when captioned, a
-FOOTER_PX row with the axis, the similarity vs the threshold and the axis verdict in the verdict's
-colour (the web page prints that line itself, so its pictures go without it). Dots are dark on white;
-in the difference, dots both have are grey, dots only this flight has orange, only the baseline's blue.
+the difference) with SEPARATOR_PX grey bars between them and their labels: the dots drawn finely, darker
+where they fall densely (app.analysis.display). Below, a label row and three GRID_PX panels of the
+scoring grid itself, the binary patterns the score compares. Then, when captioned, a FOOTER_PX row with
+the axis, the similarity vs the threshold and the axis verdict in the verdict's colour (the web page
+prints that line itself, so its pictures go without it). Dots are dark on white; in the difference, dots
+both have are grey, dots only this flight has orange, only the baseline's blue. A flight or baseline
+without the fine densities (kept by an older engine) shows its scoring grid in the upper row too.
 """
 
 from __future__ import annotations
@@ -24,12 +27,15 @@ U8 = npt.NDArray[np.uint8]
 BGR = tuple[int, int, int]
 
 PANEL_PX = 240  # whole blocks for the usual image sizes: 12, 16, 20, 24, 48, 60 px
+GRID_PX = 120
 SEPARATOR_PX = 2
 HEADER_PX = 22
 FOOTER_PX = 26
 WIDTH_PX = 3 * PANEL_PX + 2 * SEPARATOR_PX
-HEIGHT_PX = HEADER_PX + PANEL_PX + FOOTER_PX
-PAGE_HEIGHT_PX = HEADER_PX + PANEL_PX  # without the caption
+GRID_TOP_PX = HEADER_PX + PANEL_PX + HEADER_PX  # where the scoring grid's panels start
+PAGE_HEIGHT_PX = GRID_TOP_PX + GRID_PX  # without the caption
+HEIGHT_PX = PAGE_HEIGHT_PX + FOOTER_PX
+DIFFER = 64  # of 255: densities closer than this count as alike in the fine difference
 DOT_GREY = 32
 BOTH_BGR: BGR = (150, 150, 150)
 ONLY_FLIGHT_BGR: BGR = (0, 120, 245)  # orange
@@ -40,26 +46,51 @@ VERDICT_BGR: dict[str, BGR] = {"healthy": (0, 150, 0), "suspect": (0, 140, 255),
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
-def _cells(binary: U8) -> U8:
-    scaled: U8 = np.asarray(cv2.resize(binary, (PANEL_PX, PANEL_PX), interpolation=cv2.INTER_NEAREST))
+def _cells(binary: U8, px: int = PANEL_PX) -> U8:
+    scaled: U8 = np.asarray(cv2.resize(binary, (px, px), interpolation=cv2.INTER_NEAREST))
     return scaled
 
 
-def panel(binary: U8) -> U8:
-    """A binary matrix (1 = dot) as a PANEL_PX square BGR image, each cell a block of equal pixels."""
-    grey = np.where(_cells(binary) > 0, DOT_GREY, 255).astype(np.uint8)
+def panel(binary: U8, px: int = PANEL_PX) -> U8:
+    """A binary matrix (1 = dot) as a ``px`` square BGR image, each cell a block of equal pixels."""
+    grey = np.where(_cells(binary, px) > 0, DOT_GREY, 255).astype(np.uint8)
     return np.repeat(grey[:, :, None], 3, axis=2)
 
 
-def difference(flight: U8, reference: U8) -> U8:
+def difference(flight: U8, reference: U8, px: int = PANEL_PX) -> U8:
     """Where this flight's pattern and the baseline's agree (grey) and where they differ (orange: only
     this flight has dots there; blue: only the baseline has)."""
-    mine, theirs = _cells(flight) > 0, _cells(reference) > 0
-    image = np.full((PANEL_PX, PANEL_PX, 3), 255, np.uint8)
+    mine, theirs = _cells(flight, px) > 0, _cells(reference, px) > 0
+    image = np.full((px, px, 3), 255, np.uint8)
     image[mine & theirs] = BOTH_BGR
     image[mine & ~theirs] = ONLY_FLIGHT_BGR
     image[~mine & theirs] = ONLY_BASELINE_BGR
     return image
+
+
+def _smooth(density: U8) -> U8:
+    scaled: U8 = np.asarray(cv2.resize(density, (PANEL_PX, PANEL_PX), interpolation=cv2.INTER_LINEAR))
+    return scaled
+
+
+def fine_panel(density: U8) -> U8:
+    """A density (255 = densest) as a PANEL_PX square: dark where the dots fall densely."""
+    grey = (255 - (255 - DOT_GREY) * (_smooth(density).astype(np.float64) / 255)).round().astype(np.uint8)
+    return np.repeat(grey[:, :, None], 3, axis=2)
+
+
+def fine_difference(flight: U8, reference: U8) -> U8:
+    """The two densities over each other: grey where they are alike, orange where this flight's dots
+    fall more densely, blue where the baseline's do; the stronger the difference, the deeper the colour."""
+    mine, theirs = _smooth(flight).astype(np.float64), _smooth(reference).astype(np.float64)
+    image = np.full((PANEL_PX, PANEL_PX, 3), 255.0)
+    alike = np.maximum(mine, theirs) / 255
+    image -= (255 - np.array(BOTH_BGR, np.float64)) * alike[:, :, None]
+    for mask, colour in ((mine - theirs > DIFFER, ONLY_FLIGHT_BGR),
+                         (theirs - mine > DIFFER, ONLY_BASELINE_BGR)):
+        strength = np.clip(np.abs(mine - theirs) / 255, 0, 1)[mask][:, None]
+        image[mask] = 255 - (255 - np.array(colour, np.float64)) * np.maximum(strength, 0.35)
+    return image.round().astype(np.uint8)
 
 
 def _text(image: U8, text: str, x: int, y: int, colour: BGR, scale: float = 0.45) -> None:
@@ -73,19 +104,31 @@ def render_axis(result: FlightResult, baseline: Baseline, axis: str, caption: bo
         raise AnalysisError(f"{Path(result.file).name} has no snowflake for axis {axis}: {result.reason}")
     score = result.axes[axis]
     image = np.full((HEIGHT_PX if caption else PAGE_HEIGHT_PX, WIDTH_PX, 3), 255, np.uint8)
-    rows = slice(HEADER_PX, HEADER_PX + PANEL_PX)
     flight, reference = result.binaries[axis], baseline.axes[axis].reference
-    for i, (picture, label) in enumerate([(panel(flight), "this flight"), (panel(reference), "baseline"),
-                                          (difference(flight, reference), "difference")]):
+    fine_flight, fine_reference = result.display.get(axis), baseline.display.get(axis)
+    if fine_flight is not None and fine_reference is not None:
+        upper = [fine_panel(fine_flight), fine_panel(fine_reference),
+                 fine_difference(fine_flight, fine_reference)]
+    else:
+        upper = [panel(flight), panel(reference), difference(flight, reference)]
+    rows = slice(HEADER_PX, HEADER_PX + PANEL_PX)
+    for i, (picture, label) in enumerate(zip(upper, ("this flight", "baseline", "difference"), strict=True)):
         left = i * (PANEL_PX + SEPARATOR_PX)
         image[rows, left : left + PANEL_PX] = picture
         if i:
             image[: HEADER_PX + PANEL_PX, left - SEPARATOR_PX : left] = SEPARATOR_BGR
         _text(image, label, left + 6, HEADER_PX - 6, LABEL_BGR)
+    px = flight.shape[0]
+    _text(image, f"the scoring grid ({px} x {px}): the patterns the similarity compares", 6,
+          GRID_TOP_PX - 6, LABEL_BGR, 0.4)
+    grid = [panel(flight, GRID_PX), panel(reference, GRID_PX), difference(flight, reference, GRID_PX)]
+    for i, picture in enumerate(grid):
+        left = i * (PANEL_PX + SEPARATOR_PX)
+        image[GRID_TOP_PX : GRID_TOP_PX + GRID_PX, left : left + GRID_PX] = picture
     if caption:
         line = (f"axis {axis}: similarity {score.similarity:.3f} vs threshold {score.threshold:.3f} - "
                 f"{score.verdict}")
-        _text(image, line, 6, HEADER_PX + PANEL_PX + 18, VERDICT_BGR.get(score.verdict, LABEL_BGR))
+        _text(image, line, 6, PAGE_HEIGHT_PX + 18, VERDICT_BGR.get(score.verdict, LABEL_BGR))
     return image
 
 

@@ -9,6 +9,7 @@ built again.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import asdict, replace
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from app.analysis import ENGINE_VERSION
 from app.analysis.baseline import AxisBaseline, Range, pooled_between
+from app.analysis.display import U8, from_text, to_text
 from app.analysis.hover import HoverConfig
 from app.analysis.pipeline import AnalysisConfig, Baseline
 from app.analysis.rotors import RotorSummary
@@ -51,6 +53,7 @@ def baseline_to_dict(baseline: Baseline) -> dict[str, Any]:
         "flight_segments": list(baseline.flight_segments),
         "rotors": None if baseline.rotors is None else baseline.rotors.to_dict(),
         "axes": {name: _axis_dict(axis) for name, axis in baseline.axes.items()},
+        "display": {name: to_text(image) for name, image in baseline.display.items()},
     }
 
 
@@ -87,6 +90,15 @@ def _with_floor(axis: AxisBaseline, flight_segments: tuple[int, ...], config: An
 UPGRADABLE = {"0.3", "0.4"}
 
 
+def _display(kept: dict[str, Any]) -> dict[str, U8]:
+    """The pictures' densities; an unreadable one is left out (its picture falls back to the grid)."""
+    out = {}
+    for axis, text in kept.items():
+        with contextlib.suppress(ValueError, TypeError):
+            out[axis] = from_text(str(text))
+    return out
+
+
 def baseline_from_dict(data: dict[str, Any]) -> Baseline:
     """The Baseline a dict of ``baseline_to_dict`` describes; AnalysisError for another engine's."""
     engine = data.get("engine")
@@ -106,6 +118,7 @@ def baseline_from_dict(data: dict[str, Any]) -> Baseline:
         axes={name: _axis(axis) for name, axis in data["axes"].items()},
         flight_segments=tuple(int(n) for n in data["flight_segments"]),
         rotors=None if data["rotors"] is None else RotorSummary.from_dict(data["rotors"]),
+        display=_display(data.get("display") or {}),
     )
     if engine != "0.3":
         return baseline

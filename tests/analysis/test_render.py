@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -9,10 +10,13 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
+from app.analysis.display import DISPLAY_PX
 from app.analysis.pipeline import Baseline, FlightResult, build_baseline
 from app.analysis.render import (
     BOTH_BGR,
     DOT_GREY,
+    GRID_PX,
+    GRID_TOP_PX,
     HEADER_PX,
     HEIGHT_PX,
     ONLY_BASELINE_BGR,
@@ -21,6 +25,7 @@ from app.analysis.render import (
     PANEL_PX,
     SEPARATOR_PX,
     WIDTH_PX,
+    difference,
     render_axis_png,
     safe_stem,
     write_pngs,
@@ -81,6 +86,32 @@ def test_png_shows_the_flight_the_baseline_and_their_difference(baseline: Baseli
     for i in (1, 2):
         separator = image[rows, i * step - SEPARATOR_PX : i * step]
         assert np.all(separator < 255) and np.all(separator > DOT_GREY)
+    # the scoring grid below, smaller: the same patterns
+    grid = image[GRID_TOP_PX : GRID_TOP_PX + GRID_PX]
+    cells = cv2.resize(flight.binaries["z"], (GRID_PX, GRID_PX), interpolation=cv2.INTER_NEAREST)
+    small = np.where(cells > 0, DOT_GREY, 255)
+    assert np.array_equal(grid[:, :GRID_PX, 0], small)
+    assert np.array_equal(grid[:, 2 * step : 2 * step + GRID_PX], difference(flight.binaries["z"],
+                                                                     baseline.axes["z"].reference, GRID_PX))
+
+
+def test_the_upper_row_draws_the_dots_finely_where_both_densities_are_kept(baseline: Baseline) -> None:
+    px = baseline.config.sdp.image_px
+    dense = np.zeros((DISPLAY_PX, DISPLAY_PX), np.uint8)
+    dense[10:30, 10:30] = 255  # where only this flight's dots fall, densely
+    flight = replace(_flight(px), display={"z": dense})
+    assert set(baseline.display) == {"x", "y", "z"}
+    assert baseline.display["z"].shape == (DISPLAY_PX, DISPLAY_PX)
+    image = _decode(render_axis_png(flight, baseline, "z"))
+    step = PANEL_PX + SEPARATOR_PX
+    rows = slice(HEADER_PX, HEADER_PX + PANEL_PX)
+    left, _, right = (image[rows, i * step : i * step + PANEL_PX] for i in range(3))
+    scale = PANEL_PX // DISPLAY_PX
+    assert left[15 * scale, 15 * scale, 0] <= DOT_GREY + 2 and left[200, 200, 0] == 255
+    assert tuple(right[15 * scale, 15 * scale]) == ONLY_FLIGHT_BGR  # only this flight, at full strength
+    assert not np.array_equal(left, np.repeat(_expected_panel(flight.binaries["z"])[:, :, None], 3, axis=2))
+    reference = baseline.display["z"]
+    assert (reference > 0).mean() > 0.1  # the baseline's dots cover a fair part of the disc
 
 
 def test_the_page_picture_leaves_the_caption_to_the_page(baseline: Baseline) -> None:
@@ -92,11 +123,11 @@ def test_the_page_picture_leaves_the_caption_to_the_page(baseline: Baseline) -> 
 
 def test_verdict_colours_the_score_line(baseline: Baseline) -> None:
     footer = _decode(render_axis_png(_flight(baseline.config.sdp.image_px), baseline, "z"))
-    footer = footer[HEADER_PX + PANEL_PX :].astype(np.int64)
+    footer = footer[PAGE_HEIGHT_PX:].astype(np.int64)
     blue, green, red = footer[:, :, 0], footer[:, :, 1], footer[:, :, 2]
     assert np.any((red > 150) & (green < 90) & (blue < 90))  # a fault is written in red
     healthy = _decode(render_axis_png(_flight(baseline.config.sdp.image_px, similarity=0.9), baseline, "z"))
-    healthy = healthy[HEADER_PX + PANEL_PX :].astype(np.int64)
+    healthy = healthy[PAGE_HEIGHT_PX:].astype(np.int64)
     assert np.any((healthy[:, :, 1] > 100) & (healthy[:, :, 2] < 90) & (healthy[:, :, 0] < 90))
     assert not np.any((healthy[:, :, 2] > 150) & (healthy[:, :, 1] < 90))
 

@@ -51,3 +51,23 @@ def test_an_engine_0_3_baseline_is_read_with_the_between_flight_floor() -> None:
     flight = read_log(realdata_path("propcut/25_mm_cut_hover_1.BIN"))
     first, second = analyze_flight(flight, current), analyze_flight(flight, upgraded)
     assert (first.verdict, first.reason) == (second.verdict, second.reason)
+
+
+def test_an_engine_0_4_baseline_scores_the_same_without_spectrum_or_fine_pictures() -> None:
+    current = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))])
+    kept = baseline_to_dict(current)
+    for axis, image in current.display.items():  # the pictures' densities come back exactly
+        assert (baseline_from_dict(json.loads(json.dumps(kept))).display[axis] == image).all()
+    old = kept | {"engine": "0.4"}
+    del old["display"]
+    old["rotors"] = {k: v for k, v in kept["rotors"].items() if k != "spectrum"}
+    upgraded = baseline_from_dict(json.loads(json.dumps(old)))
+    assert upgraded.display == {} and upgraded.rotors is not None and upgraded.rotors.spectrum is None
+    flight = read_log(realdata_path("propcut/25_mm_cut_hover_1.BIN"))
+    first, second = analyze_flight(flight, current), analyze_flight(flight, upgraded)
+    assert first.axes == second.axes
+    assert second.second is not None
+    line = next(s for s in second.second.signals if s.name == "rotor_line")
+    assert line.says == "no_data" and "build it again" in line.text
+    broken = kept | {"display": {"z": "not a picture"}}
+    assert "z" not in baseline_from_dict(broken).display  # the picture falls back to the grid
