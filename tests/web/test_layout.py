@@ -232,3 +232,31 @@ def test_a_flight_prints_as_a_report_without_the_controls(server: Server) -> Non
         assert pdf.startswith(b"%PDF") and len(pdf) > 50_000
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         (ARTIFACTS / "flight-report.pdf").write_bytes(pdf)
+
+
+@pytest.mark.realdata
+def test_an_airframe_prints_as_a_report_of_its_history(server: Server) -> None:
+    baseline_from(server, realdata_path(GOOD))
+    cut = _ingest(server, realdata_path(CUT).read_bytes(), Path(CUT).name)
+    run_jobs(server)
+    with server.factory() as session:
+        airframe = session.get_one(FlightLog, cut).airframe_id
+    server.user("ada", "admin")
+    with _browser() as browser:
+        page = browser.new_page(viewport={"width": 1366, "height": 900})
+        page.add_init_script("window.print = () => { window.printed = (window.printed || 0) + 1; };")
+        _log_in(page, server, "ada")
+        page.goto(f"{server.url}/airframes/{airframe}")
+        page.wait_for_selector("#history-chart[data-drawn=true] canvas")
+        page.click("button[data-print]")
+        assert page.evaluate("window.printed") == 1
+        page.emulate_media(media="print")
+        for shown in ("#history-chart canvas", "table.history", "#baselines table"):
+            assert page.is_visible(shown), shown
+        for control in ("header.top nav", "#manage", "#maintenance-form", "#baseline-form",
+                        "button[data-print]"):
+            assert not page.is_visible(control), control
+        pdf = page.pdf(format="A4")
+        assert pdf.startswith(b"%PDF") and len(pdf) > 20_000
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        (ARTIFACTS / "airframe-report.pdf").write_bytes(pdf)
