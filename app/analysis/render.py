@@ -35,6 +35,7 @@ WIDTH_PX = 3 * PANEL_PX + 2 * SEPARATOR_PX
 GRID_TOP_PX = HEADER_PX + PANEL_PX + HEADER_PX  # where the scoring grid's panels start
 PAGE_HEIGHT_PX = GRID_TOP_PX + GRID_PX  # without the caption
 HEIGHT_PX = PAGE_HEIGHT_PX + FOOTER_PX
+LEVELS = 16  # tones of a fine panel
 DIFFER = 64  # of 255: densities closer than this count as alike in the fine difference
 DOT_GREY = 32
 BOTH_BGR: BGR = (150, 150, 150)
@@ -69,7 +70,13 @@ def difference(flight: U8, reference: U8, px: int = PANEL_PX) -> U8:
 
 
 def _smooth(density: U8) -> U8:
-    scaled: U8 = np.asarray(cv2.resize(density, (PANEL_PX, PANEL_PX), interpolation=cv2.INTER_LINEAR))
+    """A density on the panel's pixels, in LEVELS steps: a few flat tones keep the PNG small (a smooth
+    gradient would make each picture some 200 KB and its encoding several times slower)."""
+    step = 256 // LEVELS
+    soft = np.asarray(cv2.GaussianBlur(density, (3, 3), 0), np.uint8)  # the dots' grain, not their pattern
+    stepped = (soft // step * step + step // 2).astype(np.uint8)
+    stepped[soft == 0] = 0
+    scaled: U8 = np.asarray(cv2.resize(stepped, (PANEL_PX, PANEL_PX), interpolation=cv2.INTER_NEAREST))
     return scaled
 
 

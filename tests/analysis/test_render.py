@@ -19,6 +19,7 @@ from app.analysis.render import (
     GRID_TOP_PX,
     HEADER_PX,
     HEIGHT_PX,
+    LEVELS,
     ONLY_BASELINE_BGR,
     ONLY_FLIGHT_BGR,
     PAGE_HEIGHT_PX,
@@ -107,8 +108,9 @@ def test_the_upper_row_draws_the_dots_finely_where_both_densities_are_kept(basel
     rows = slice(HEADER_PX, HEADER_PX + PANEL_PX)
     left, _, right = (image[rows, i * step : i * step + PANEL_PX] for i in range(3))
     scale = PANEL_PX // DISPLAY_PX
-    assert left[15 * scale, 15 * scale, 0] <= DOT_GREY + 2 and left[200, 200, 0] == 255
-    assert tuple(right[15 * scale, 15 * scale]) == ONLY_FLIGHT_BGR  # only this flight, at full strength
+    assert left[15 * scale, 15 * scale, 0] <= DOT_GREY + 256 // LEVELS and left[200, 200, 0] == 255
+    blue, green, red = (int(c) for c in right[15 * scale, 15 * scale])  # only this flight: orange
+    assert red > 230 and 100 < green < 150 and blue < 30
     assert not np.array_equal(left, np.repeat(_expected_panel(flight.binaries["z"])[:, :, None], 3, axis=2))
     reference = baseline.display["z"]
     assert (reference > 0).mean() > 0.1  # the baseline's dots cover a fair part of the disc
