@@ -53,7 +53,12 @@ def to_text(image: U8) -> str:
 
 
 def from_text(text: str) -> U8:
-    image = cv2.imdecode(np.frombuffer(base64.b64decode(text), np.uint8), cv2.IMREAD_GRAYSCALE)
+    """A density kept by ``to_text``; ValueError for anything else (empty, not base64, not a PNG)."""
+    data = base64.b64decode(text, validate=True)
+    try:
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE) if data else None
+    except cv2.error:
+        image = None
     if image is None:
         raise ValueError("the kept density is not a PNG")
     return np.asarray(image, np.uint8)

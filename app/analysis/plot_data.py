@@ -23,6 +23,7 @@ MAX_BINS = 256  # spectrum bins
 MIN_SPECTROGRAM_HZ = 50.0
 SPECTROGRAM_COLUMNS = 480  # at most, evenly spread over the flight
 SPECTROGRAM_BINS = 128
+SPECTROGRAM_CHUNK = 32  # windows transformed at a time
 MAX_MESSAGES = 1000  # the first ones: boot, arming and the first failsafes are what a crew looks for
 
 
@@ -54,9 +55,10 @@ def _series(t: F64, values: F64, decimals: int) -> dict[str, Any]:
     return out
 
 
-def spectrum(segments: Segments) -> tuple[F64, F64] | None:
+def spectrum(segments: Segments) -> tuple[F64, F64, int] | None:
     """The engine's spectrum of the segments (the one the vibration-line signal compares), merged into at
-    most ``MAX_BINS`` bins: frequencies (Hz) and power density per axis ((m/s^2)^2/Hz, shape (3, bins))."""
+    most ``MAX_BINS`` bins: frequencies (Hz), power density per axis ((m/s^2)^2/Hz, shape (3, bins)) and
+    the number of segments averaged."""
     spec = engine_spectrum(segments)
     if spec is None:
         return None
@@ -66,7 +68,7 @@ def spectrum(segments: Segments) -> tuple[F64, F64] | None:
         usable = freqs.size // merge * merge
         freqs = freqs[:usable].reshape(-1, merge).mean(axis=1)
         power = power[:, :usable].reshape(len(AXES), -1, merge).mean(axis=2)
-    return freqs, power
+    return freqs, power, spec.segments
 
 
 def spectrogram(stream: AccelStream) -> dict[str, Any] | None:
@@ -83,11 +85,15 @@ def spectrogram(stream: AccelStream) -> dict[str, Any] | None:
         return None
     if first.size > SPECTROGRAM_COLUMNS:
         first = first[np.linspace(0, first.size - 1, SPECTROGRAM_COLUMNS).round().astype(np.intp)]
-    pieces = stream.accel_mps2[first[:, None] + np.arange(length)].astype(np.float64)  # (columns, n, 3)
-    pieces -= pieces.mean(axis=1, keepdims=True)
     window = np.hanning(length)
-    spec = np.fft.rfft(pieces * window[None, :, None], axis=1)
-    power = (spec.real**2 + spec.imag**2).sum(axis=2) * (2.0 / (rate * float(window @ window)))
+    power = np.empty((first.size, length // 2 + 1))
+    for lo in range(0, first.size, SPECTROGRAM_CHUNK):  # a few at a time: kHz windows are large
+        chunk = first[lo : lo + SPECTROGRAM_CHUNK]
+        pieces = stream.accel_mps2[chunk[:, None] + np.arange(length)].astype(np.float64)  # (n, samples, 3)
+        pieces -= pieces.mean(axis=1, keepdims=True)
+        spec = np.fft.rfft(pieces * window[None, :, None], axis=1)
+        power[lo : lo + chunk.size] = (spec.real**2 + spec.imag**2).sum(axis=2)
+    power *= 2.0 / (rate * float(window @ window))
     freqs = np.asarray(np.fft.rfftfreq(length, 1.0 / rate), np.float64)
     merge = int(np.ceil(freqs.size / SPECTROGRAM_BINS))
     if merge > 1:
@@ -139,10 +145,10 @@ def plot_data(log: FlightLog, features: FlightFeatures) -> dict[str, Any]:
     segments = features.segments
     spec = spectrum(segments) if segments is not None else None
     if segments is not None and spec is not None:
-        freqs, power = spec
+        freqs, power, averaged = spec
         # in dB re 1 (m/s^2)^2/Hz: a line stands out of the floor whatever its size
         out["spectrum"] = {"name": f"{segments.source}[{segments.instance}]", "rate_hz": segments.rate_hz,
-                           "segments": len(segments), "f": _rounded(freqs, 3),
+                           "segments": averaged, "f": _rounded(freqs, 3),
                            **{axis: _rounded(10 * np.log10(np.maximum(power[k], 1e-12)), 1)
                               for k, axis in enumerate(AXES)}}
     if log.vibration:

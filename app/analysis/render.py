@@ -128,10 +128,11 @@ def render_axis(result: FlightResult, baseline: Baseline, axis: str, caption: bo
     px = flight.shape[0]
     _text(image, f"the scoring grid ({px} x {px}): the patterns the similarity compares", 6,
           GRID_TOP_PX - 6, LABEL_BGR, 0.4)
-    grid = [panel(flight, GRID_PX), panel(reference, GRID_PX), difference(flight, reference, GRID_PX)]
+    size = max(1, GRID_PX // px) * px  # whole cells: every cell of the grid the same size
+    grid = [panel(flight, size), panel(reference, size), difference(flight, reference, size)]
     for i, picture in enumerate(grid):
         left = i * (PANEL_PX + SEPARATOR_PX)
-        image[GRID_TOP_PX : GRID_TOP_PX + GRID_PX, left : left + GRID_PX] = picture
+        image[GRID_TOP_PX : GRID_TOP_PX + size, left : left + size] = picture
     if caption:
         line = (f"axis {axis}: similarity {score.similarity:.3f} vs threshold {score.threshold:.3f} - "
                 f"{score.verdict}")

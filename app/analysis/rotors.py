@@ -5,7 +5,8 @@ A cut propeller makes less thrust at the same command, so the controller drives 
 motor's share of the total output rises. Healthy airframes are never perfectly balanced (centre of gravity,
 motor and ESC spread), so shares are compared with the same airframe's baseline, never with 1. A damaged
 propeller also shakes the frame at its rotor's frequency: a line in the spectrum (``spectrum``). These
-signals are shown next to the snowflake verdict with their numbers; they never override it.
+signals are shown next to the snowflake verdict with their numbers; none lowers it, and only a motor far
+above its share or a strong vibration line raises a healthy verdict to suspect (``raising_signals``).
 """
 
 from __future__ import annotations
@@ -277,10 +278,12 @@ def _line_signal(flight: Spectrum | None, base: Spectrum | None) -> Signal:
     line = strongest_line(flight, base)
     if line is None:
         return Signal("rotor_line", None, None, "no_data",
-                      "the log's accelerometer is too slow for a spectrum")
+                      "the flight's accelerometer is logged at another rate than the baseline's, so their "
+                      "spectra do not compare")
     says: Says = "damage" if line.ratio > LINE_DAMAGE_RATIO else "healthy"
     text = (f"the vibration at {line.freq_hz:.1f} Hz ({line.axis}) is {line.ratio:.1f} x the baseline's "
-            f"strongest near there ({line.level:.3g} vs {line.baseline:.3g} m/s^2/sqrt(Hz))")
+            f"strongest near there ({line.level:.3g} vs {line.baseline:.3g} m/s^2/sqrt(Hz), each over the "
+            "baseline's background)")
     if says == "healthy":
         text = (f"no vibration line stands out: the largest rise, at {line.freq_hz:.1f} Hz ({line.axis}), "
                 f"is {line.ratio:.1f} x the baseline's, inside the healthy range "
@@ -289,7 +292,8 @@ def _line_signal(flight: Spectrum | None, base: Spectrum | None) -> Signal:
 
 
 def second_opinion(flight: RotorSummary, baseline: RotorSummary | None, motors: int | None) -> SecondOpinion:
-    """What motor outputs, VIBE and accel level say against the baseline, and the rotor to inspect first.
+    """What motor outputs, the vibration spectrum, VIBE and accel level say against the baseline, and the
+    rotor to inspect first.
 
     ``suspect_rotor`` is the motor whose share rose most, named once it rose by ``MOTOR_NAME_PCT``
     whether or not the motor signal says damage: it is where to look when the flight is judged damaged.

@@ -22,7 +22,8 @@ class Advice:
     headline: str
     action: str
     sureness: str  # "high", "moderate" or "low": fewer caveats, surer
-    caveats: tuple[tuple[str, str], ...]  # (what, text): thin-baseline, slow-log, little-flight, unconfirmed
+    # (what, text): thin-baseline, slow-log, little-flight, unconfirmed, configuration
+    caveats: tuple[tuple[str, str], ...]
 
 
 def _motor(rotor: Any) -> str:

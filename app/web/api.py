@@ -143,8 +143,9 @@ def get_snowflake(log_id: Id, axis: Axis, session: SessionDep, settings: Setting
 @router.get("/logs/{log_id}/plots", responses={200: {"content": {"application/json": {}}}, **NOT_FOUND})
 def get_plots(log_id: Id, request: Request, session: SessionDep, settings: SettingsDep,
               _: ViewerDep) -> Response:
-    """What the flight page plots: accelerometer, vibration spectrum, VIBE, motor outputs, altitude, modes
-    and parameters (app.analysis.plot_data), gzipped when the client takes it."""
+    """What the flight page plots: accelerometer, vibration spectrum and spectrogram, VIBE, motor outputs,
+    altitude, modes, parameters and the autopilot's messages (app.analysis.plot_data), gzipped when the
+    client takes it."""
     if session.get(FlightLog, log_id) is None:
         raise NotFoundError(f"no log {log_id}")
     body = flight_plots.load_gzipped(settings, log_id)

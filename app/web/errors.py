@@ -12,7 +12,7 @@ from urllib.parse import quote
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse, Response
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import OperationalError, SQLAlchemyError
 from sqlalchemy.exc import TimeoutError as PoolTimeoutError
 from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -85,7 +85,9 @@ def _page_principal(request: Request, status: int) -> Principal | None:
     try:
         with request.app.state.session_factory() as session:
             return identify(session, "", key, request.app.state.settings.session_max_age_s)
-    except (PropwatchError, OperationalError, PoolTimeoutError):
+    except (PropwatchError, SQLAlchemyError) as err:
+        if not isinstance(err, PropwatchError):
+            log.warning("an error page's user could not be looked up: %s", type(err).__name__)
         return None
 
 

@@ -43,7 +43,8 @@ def test_the_spectrum_puts_a_line_at_its_frequency() -> None:
     segments = Segments("IMU", 0, rate, {"x": signal.reshape(40, 800), "y": noise[1], "z": noise[2]})
     spec = spectrum(segments)
     assert spec is not None
-    freqs, density = spec
+    freqs, density, averaged = spec
+    assert averaged == 40
     assert freqs.size <= MAX_BINS and density.shape == (3, freqs.size)
     assert freqs[np.argmax(density[0])] == pytest.approx(96.0, abs=1.0)
     assert density[0].max() > 100 * density[1].max()  # the line is on x alone

@@ -155,3 +155,28 @@ def test_one_half_of_a_healthy_flight_has_no_line_the_other_lacks(name: str) -> 
     for a, b in ((first, second), (second, first)):
         line = strongest_line(_spec(a), _spec(b))
         assert line is not None and line.ratio < LINE_DAMAGE_RATIO, line
+
+
+def test_spectra_logged_at_other_rates_are_not_compared() -> None:
+    base = _spec(_segments({"x": (96.0, 0.05)}, seed=13))
+    faster = _spec(_segments({"x": (96.0, 0.05)}, seed=14, rate=1000.0, seconds=0.8))  # 800 samples too
+    assert strongest_line(faster, base) is None and combine([(base, 10.0), (faster, 10.0)]) is None
+    flight = RotorSummary(40.0, None, None, (0.2, 0.2, 0.2), faster)
+    line = next(s for s in second_opinion(flight, RotorSummary(40.0, None, None, (0.2,) * 3, base), 4).signals
+                if s.name == "rotor_line")
+    assert line.says == "no_data" and "another rate" in line.text
+
+
+def test_a_silent_baseline_gives_a_finite_ratio() -> None:
+    silent = Segments("IMU", 0, RATE, {a: np.zeros((20, 800)) for a in AXES})
+    line = strongest_line(_spec(_segments({}, seed=15)), _spec(silent))
+    assert line is not None and np.isfinite(line.ratio) and line.ratio > LINE_DAMAGE_RATIO
+    again = strongest_line(_spec(silent), _spec(silent))
+    assert again is not None and again.ratio == 1.0
+
+
+def test_averaged_bins_are_labelled_at_their_centres() -> None:
+    spec = _spec(_segments({"x": (300.0, 0.3)}, rate=4000.0, count=4))
+    factor = round(spec.step_hz / (4000.0 / 8000))
+    assert factor > 1 and spec.first_hz == pytest.approx((factor - 1) / 2 * 0.5)
+    assert spec.freq_hz[int(np.argmax(spec.power[0]))] == pytest.approx(300.0, abs=spec.step_hz / 2)

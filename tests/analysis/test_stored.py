@@ -71,3 +71,12 @@ def test_an_engine_0_4_baseline_scores_the_same_without_spectrum_or_fine_picture
     assert line.says == "no_data" and "build it again" in line.text
     broken = kept | {"display": {"z": "not a picture"}}
     assert "z" not in baseline_from_dict(broken).display  # the picture falls back to the grid
+
+
+@pytest.mark.parametrize("kept", ["", "bm90IGEgcGljdHVyZQ==", "%%%"])
+def test_a_kept_picture_that_does_not_decode_is_left_out(kept: str) -> None:
+    baseline = build_baseline([read_log(realdata_path("propcut/good_prop_hover_1.BIN"))])
+    data = json.loads(json.dumps(baseline_to_dict(baseline)))
+    data["display"]["z"] = kept
+    again = baseline_from_dict(data)
+    assert set(again.display) == {"x", "y"}
