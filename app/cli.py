@@ -164,31 +164,47 @@ def _add_simulate(commands: argparse._SubParsersAction[argparse.ArgumentParser])
 
 
 def _upload(args: argparse.Namespace) -> int:
-    from app.client import upload
+    from app.client import parse_fail_on, upload
 
     token = args.token or os.environ.get("PROPWATCH_TOKEN")
     if not token:
         raise UsageError("give an API token with --token or PROPWATCH_TOKEN")
-    return upload(files=args.files, url=args.url, token=token, airframe=args.airframe, wait=args.wait,
-                  fail_on=args.fail_on, timeout_s=args.timeout, quiet=args.quiet)
+    url = args.url or os.environ.get("PROPWATCH_URL")
+    if not url:
+        raise UsageError("give the server with --url or PROPWATCH_URL")
+    try:
+        fail_on = parse_fail_on(args.fail_on)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
+    if args.retries < 0:
+        raise UsageError("--retries takes 0 or more")
+    return upload(files=args.files, url=url, token=token, airframe=args.airframe, wait=args.wait,
+                  fail_on=fail_on, timeout_s=args.timeout, quiet=args.quiet, as_json=args.json,
+                  retries=args.retries)
 
 
 def _add_upload(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     up = commands.add_parser(
         "upload", help="upload logs to a propwatch server (for scripts and CI)",
-        description="Upload each FILE over the REST API; with --wait, wait for its verdict. Exit codes: "
-        "0 ok, 1 a file or the server refused, 2 usage, 3 a verdict matched --fail-on.",
+        description="Upload each FILE over the REST API; with --wait, wait for its verdict. Exit codes, the "
+        "first that applies: 1 a file or the server refused, an analysis failed or the server could not "
+        "be reached; 3 a verdict matched --fail-on suspect or fault; 4 a flight could not be judged "
+        "(unknown) and --fail-on names unknown; 0 otherwise; 2 a usage error.",
     )
     up.add_argument("files", nargs="+", metavar="FILE", help="a flight log")
-    up.add_argument("--url", required=True, help="the server, e.g. http://127.0.0.1:8000")
+    up.add_argument("--url", default=None, help="the server, e.g. http://127.0.0.1:8000 (or PROPWATCH_URL)")
     up.add_argument("--token", default=None, help="an API token of a maintainer (or PROPWATCH_TOKEN)")
     up.add_argument("--airframe", default=None, metavar="NAME",
                     help="the airframe, when the log names no board")
     up.add_argument("--wait", action="store_true", help="wait until every file is analysed")
-    up.add_argument("--fail-on", choices=("fault", "suspect"), default=None,
-                    help="exit 3 when a verdict is this bad or worse (implies --wait)")
+    up.add_argument("--fail-on", default=None, metavar="LEVELS",
+                    help="comma-separated: suspect or fault exits 3 when a verdict is that bad or worse; "
+                    "unknown exits 4 when a flight cannot be judged (implies --wait)")
     up.add_argument("--timeout", type=float, default=900.0, metavar="S", help="longest wait per file (900)")
-    up.add_argument("--quiet", action="store_true", help="no progress bars")
+    up.add_argument("--quiet", action="store_true", help="no progress bars (drawn only on a terminal)")
+    up.add_argument("--json", action="store_true", help="one JSON object per file on stdout (JSON Lines)")
+    up.add_argument("--retries", type=int, default=4, metavar="N",
+                    help="tries again after a lost connection or a 502/503/504, waiting 1, 2, 4 ... s (4)")
     up.set_defaults(run=_upload)
 
 

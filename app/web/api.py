@@ -56,9 +56,14 @@ def flight_url(request: Request, log_id: int) -> str:
     return f"{str(request.base_url).rstrip('/')}/flights/{log_id}"
 
 
+def log_api_url(request: Request, log_id: int) -> str:
+    return f"{str(request.base_url).rstrip('/')}/api/v1/logs/{log_id}"
+
+
 def _log_ref(request: Request, entry: FlightEntry) -> LogRef:
     return LogRef(id=entry.log.id, status=entry.status,  # type: ignore[arg-type]
-                  airframe_id=entry.log.airframe_id, url=flight_url(request, entry.log.id))
+                  airframe_id=entry.log.airframe_id, url=flight_url(request, entry.log.id),
+                  api_url=log_api_url(request, entry.log.id))
 
 
 def _airframe(summary: AirframeSummary) -> AirframeOut:
@@ -100,6 +105,7 @@ def upload_log(request: Request, response: Response, session: SessionDep, settin
                                     filename=file.filename, airframe_name=airframe, uploader=principal.name)
     if not ingested.created:
         response.status_code = 200
+    response.headers["Location"] = log_api_url(request, ingested.log.id)
     return _log_ref(request, history.entries(session, [ingested.log])[0])
 
 

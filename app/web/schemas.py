@@ -171,6 +171,8 @@ class LogRef(BaseModel):
     status: JobState = Field(description="of the log's latest analysis job")
     airframe_id: int | None
     url: str = Field(description="the flight's HTML page")
+    api_url: str = Field(description="this log in the API (GET it for its state and verdict); an upload's "
+                                     "answer gives it as its Location header too")
 
 
 class LogDetail(LogRef):

@@ -31,10 +31,11 @@ def test_new_bytes_are_202_and_the_same_bytes_again_200(server: Server,
         again = upload(client, path, name="renamed.bin")
     assert first.status_code == 202, first.text
     body = first.json()
-    assert set(body) == {"id", "status", "airframe_id", "url"}
+    assert set(body) == {"id", "status", "airframe_id", "url", "api_url"}
     assert body["status"] == "queued" and body["airframe_id"] is None
     assert body["url"] == f"{server.url}/flights/{body['id']}"
-    assert again.status_code == 200 and again.json() == body
+    assert body["api_url"] == first.headers["location"] == f"{server.url}/api/v1/logs/{body['id']}"
+    assert again.status_code == 200 and again.json() == body and again.headers["location"] == body["api_url"]
     sha = hashlib.sha256(path.read_bytes()).hexdigest()
     assert stored(server) == (1, 1, [server.settings.blobs_dir / sha], [])
 
@@ -49,7 +50,8 @@ def test_the_upload_comes_back_as_uploaded(server: Server, sim_log: Callable[...
     assert answer.headers["content-disposition"] == 'attachment; filename="hover.bin"'
     assert answer.headers["content-type"] == "application/octet-stream"
     assert log == {"id": log_id, "status": "queued", "airframe_id": None, "file": "hover.bin",
-                   "url": f"{server.url}/flights/{log_id}", "error": None, "analysis": None}
+                   "url": f"{server.url}/flights/{log_id}", "api_url": f"{server.url}/api/v1/logs/{log_id}",
+                   "error": None, "analysis": None}
 
 
 def test_a_log_whose_file_is_missing_is_404_with_a_reason(server: Server,
