@@ -28,6 +28,7 @@ from app.web.schemas import (
     API_ERRORS,
     AirframeHistoryOut,
     AirframeOut,
+    AssignIn,
     Axis,
     AxisPoint,
     BaselineEvent,
@@ -42,6 +43,7 @@ from app.web.schemas import (
     MaintenancePage,
     MergeIn,
     RenameIn,
+    Uploaded,
     problem,
 )
 
@@ -98,21 +100,34 @@ def upload_log(request: Request, response: Response, session: SessionDep, settin
                file: Annotated[UploadFile, File(description="a DataFlash .bin/.log, .tlog, .ulg or "
                                                             ".csv (IMU CSV)")],
                airframe: Annotated[str | None, Form(description="the airframe's name, for logs that "
-                                                                "name no board")] = None) -> LogRef:
-    """Keep a log and queue its analysis: 202 for new bytes, 200 with the stored log for known ones."""
+                                                                "name no board")] = None) -> Uploaded:
+    """Keep a log and queue its analysis: 202 for new bytes, 200 with the stored log for known ones
+    (``duplicate_of`` names it; a different airframe name given now is not applied, and ``notice`` says
+    so: move the log with ``PUT /api/v1/logs/{id}/airframe``)."""
     ingested = ingest.ingest_upload(session=session, settings=settings,
                                     chunks=iter(partial(file.file.read, CHUNK_BYTES), b""),
                                     filename=file.filename, airframe_name=airframe, uploader=principal.name)
-    if not ingested.created:
-        response.status_code = 200
-    response.headers["Location"] = log_api_url(request, ingested.log.id)
-    return _log_ref(request, history.entries(session, [ingested.log])[0])
+    log = ingested.log
+    response.headers["Location"] = log_api_url(request, log.id)
+    on = log.airframe.name if log.airframe is not None else None
+    answer = Uploaded(**_log_ref(request, history.entries(session, [log])[0]).model_dump(), airframe=on)
+    if ingested.created:
+        return answer
+    response.status_code = 200
+    answer.duplicate_of = log.id
+    given = airframes.clean_name(airframe) if airframe and airframe.strip() else None
+    if given is not None and given != on:
+        where = f"on airframe {on!r}" if on else "on no airframe"
+        answer.notice = (f"these bytes were uploaded before as log {log.id}, {where}; the airframe name "
+                         f"{given!r} given now was not applied (move the log with PUT "
+                         f"/api/v1/logs/{log.id}/airframe)")
+    return answer
 
 
 router.add_api_route(
     "/logs", upload_log, methods=["POST"], status_code=202, dependencies=[Depends(one_file)],
     summary="Upload a flight log",
-    responses={200: {"model": LogRef, "description": "the same bytes were uploaded before"},
+    responses={200: {"model": Uploaded, "description": "the same bytes were uploaded before"},
                400: problem("not a flight log, empty, a bad airframe name, or more than one file; "
                              "nothing is stored"),
                413: problem("larger than the upload limit")})
@@ -126,6 +141,18 @@ def get_log(log_id: Id, request: Request, session: SessionDep, _: ViewerDep) -> 
     return LogDetail(**_log_ref(request, entry).model_dump(), file=entry.log.original_name,
                      error=entry.error,
                      analysis=FlightAnalysis.model_validate(document) if document else None)
+
+
+@router.put("/logs/{log_id}/airframe", responses={
+    **NOT_FOUND, 409: problem("the log's board decides its airframe, or a baseline was made from it")})
+def move_log(log_id: Id, body: AssignIn, request: Request, session: SessionDep, settings: SettingsDep,
+             principal: MaintainerDep) -> LogRef:
+    """Put a log whose board is unknown on the named airframe (made when new) and score it there."""
+    begin_write(session)
+    airframes.assign_log(session=session, log_id=log_id, name=body.airframe, actor=principal.name,
+                         max_attempts=settings.job_max_attempts)
+    session.commit()
+    return _log_ref(request, history.flight(session=session, log_id=log_id))
 
 
 @router.delete("/logs/{log_id}", status_code=204, responses={

@@ -175,6 +175,22 @@ class LogRef(BaseModel):
                                      "answer gives it as its Location header too")
 
 
+class Uploaded(LogRef):
+    """An upload's answer: the log it made, or the one these bytes already are."""
+
+    duplicate_of: int | None = Field(default=None, description="the stored log these bytes already are "
+                                                               "(its id; the upload stored nothing)")
+    airframe: str | None = Field(default=None, description="the name of the airframe the log is on")
+    notice: str | None = Field(default=None, description="what the upload did not do, in words: a duplicate "
+                                                         "keeps the airframe it is on, whatever name was "
+                                                         "given now")
+
+
+class AssignIn(_In):
+    airframe: Text = Field(description="the airframe's name; a new name makes a new airframe",
+                           examples=["quad 7"])
+
+
 class LogDetail(LogRef):
     file: str = Field(description="the uploaded file's name, sanitized")
     error: str | None = Field(description="why the latest job failed, when it did")

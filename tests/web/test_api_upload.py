@@ -10,7 +10,8 @@ import pytest
 from sqlalchemy import select
 
 from app.db.models import Airframe, FlightLog
-from tests.web.api_support import nothing_stored, problem, stored, upload
+from tests.conftest import realdata_path
+from tests.web.api_support import nothing_stored, problem, run_jobs, stored, upload
 from tests.web.conftest import SMALL_UPLOAD_BYTES, Server
 
 PNG = b"\x89PNG\r\n\x1a\n" + b"\0" * 200
@@ -31,11 +32,13 @@ def test_new_bytes_are_202_and_the_same_bytes_again_200(server: Server,
         again = upload(client, path, name="renamed.bin")
     assert first.status_code == 202, first.text
     body = first.json()
-    assert set(body) == {"id", "status", "airframe_id", "url", "api_url"}
+    assert set(body) == {"id", "status", "airframe_id", "url", "api_url", "duplicate_of", "airframe",
+                         "notice"}
     assert body["status"] == "queued" and body["airframe_id"] is None
     assert body["url"] == f"{server.url}/flights/{body['id']}"
     assert body["api_url"] == first.headers["location"] == f"{server.url}/api/v1/logs/{body['id']}"
-    assert again.status_code == 200 and again.json() == body and again.headers["location"] == body["api_url"]
+    assert again.status_code == 200 and again.headers["location"] == body["api_url"]
+    assert again.json() == body | {"duplicate_of": body["id"]}  # the same log, said to be the one stored
     sha = hashlib.sha256(path.read_bytes()).hexdigest()
     assert stored(server) == (1, 1, [server.settings.blobs_dir / sha], [])
 
@@ -175,3 +178,43 @@ def _dataflash_of_size(size: int) -> bytes:
     fmt = (b"\xa3\x95\x80\x80\x59FMT\0" + b"BBnNZ".ljust(16, b"\0")
            + b"Type,Length,Name,Format,Columns".ljust(64, b"\0"))
     return (fmt * 2).ljust(size, b"\0")
+
+
+@pytest.mark.realdata
+def test_a_duplicate_says_where_it_stays_and_a_maintainer_can_move_it(server: Server) -> None:
+    csv = realdata_path("csv/hexaF550_M1_Hnominal_inertial.csv")  # an IMU CSV names no board
+    with server.client(server.token("maintainer")) as client:
+        first = upload(client, csv, name="hexa.csv", airframe="hexa 1")
+        assert first.status_code == 202 and first.json()["airframe"] == "hexa 1"
+        assert first.json()["duplicate_of"] is None and first.json()["notice"] is None
+        log_id = first.json()["id"]
+        same = upload(client, csv, name="hexa.csv", airframe="hexa 1")
+        assert same.status_code == 200 and same.json()["duplicate_of"] == log_id
+        assert same.json()["notice"] is None  # the same name: nothing left undone
+        other = upload(client, csv, name="hexa.csv", airframe="hexa 2")
+        body = other.json()
+        assert other.status_code == 200 and body["duplicate_of"] == log_id and body["airframe"] == "hexa 1"
+        assert "'hexa 2' given now was not applied" in body["notice"]
+        assert f"PUT /api/v1/logs/{log_id}/airframe" in body["notice"]
+        first_airframe = body["airframe_id"]
+
+        moved = client.put(f"/api/v1/logs/{log_id}/airframe", json={"airframe": "hexa 2"})
+        assert moved.status_code == 200, moved.text
+        assert moved.json()["airframe_id"] != first_airframe and moved.json()["status"] == "queued"
+        names = {a["id"]: a["name"] for a in client.get("/api/v1/airframes").json()}
+        assert names[moved.json()["airframe_id"]] == "hexa 2"
+        problem(client.put(f"/api/v1/logs/{log_id}/airframe", json={"airframe": "x\u0000"}), 400)
+        problem(client.put("/api/v1/logs/999999/airframe", json={"airframe": "hexa 3"}), 404)
+    with server.client(server.token("viewer")) as viewer:
+        assert "maintainer" in problem(viewer.put(f"/api/v1/logs/{log_id}/airframe",
+                                                  json={"airframe": "hexa 3"}), 403)
+
+
+def test_a_log_whose_board_decides_its_airframe_is_not_moved(server: Server,
+                                                              sim_log: Callable[..., Path]) -> None:
+    with server.client(server.token("maintainer")) as client:
+        log_id = upload(client, sim_log(duration_s=49.0, imu_rate_hz=25)).json()["id"]
+        run_jobs(server)
+        assert client.get(f"/api/v1/logs/{log_id}").json()["airframe_id"] is not None
+        refused = client.put(f"/api/v1/logs/{log_id}/airframe", json={"airframe": "other"})
+        assert "merge" in problem(refused, 409)
