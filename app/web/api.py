@@ -9,6 +9,7 @@ writing one once another connection (a worker) has committed.
 from __future__ import annotations
 
 import gzip
+from datetime import datetime
 from functools import partial
 from typing import Annotated, Any
 from urllib.parse import quote
@@ -18,14 +19,26 @@ from fastapi.responses import StreamingResponse
 
 from app.db.engine import begin_write
 from app.db.models import Baseline, FlightLog, MaintenanceEvent
-from app.errors import NotFoundError
-from app.services import airframes, baselines, flight_plots, history, ingest, maintenance, removal, reports
+from app.errors import InputError, NotFoundError
+from app.services import (
+    airframes,
+    baselines,
+    flight_plots,
+    history,
+    ingest,
+    log_search,
+    maintenance,
+    removal,
+    reports,
+)
 from app.services.history import PAGE_FLIGHTS, AirframeHistory, AirframeSummary, FlightEntry
+from app.services.log_search import LogFilter
 from app.storage import CHUNK_BYTES
 from app.store import blob_key, open_store
 from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep, one_file
 from app.web.schemas import (
     API_ERRORS,
+    MAX_ID,
     AirframeHistoryOut,
     AirframeOut,
     AssignIn,
@@ -36,14 +49,18 @@ from app.web.schemas import (
     BaselineOut,
     FlightAnalysis,
     FlightRow,
+    JobState,
     LogDetail,
+    LogPage,
     LogRef,
+    LogRow,
     MaintenanceIn,
     MaintenanceOut,
     MaintenancePage,
     MergeIn,
     RenameIn,
     Uploaded,
+    Verdict,
     problem,
 )
 
@@ -131,6 +148,45 @@ router.add_api_route(
                400: problem("not a flight log, empty, a bad airframe name, or more than one file; "
                              "nothing is stored"),
                413: problem("larger than the upload limit")})
+
+
+_Zoned = "ISO 8601 with a zone, e.g. 2026-12-20T09:30:00Z"
+AirframeQ = Annotated[int | None, Query(ge=1, le=MAX_ID, description="only this airframe's logs")]
+UnassignedQ = Annotated[bool, Query(description="only logs on no airframe")]
+VerdictQ = Annotated[Verdict | None, Query(description="of the latest analysis")]
+StatusQ = Annotated[JobState | None, Query(description="of the latest job")]
+AfterTimeQ = Annotated[datetime | None, Query(description=f"flown at or after ({_Zoned})")]
+BeforeTimeQ = Annotated[datetime | None, Query(description=f"flown before ({_Zoned})")]
+UploaderQ = Annotated[str | None, Query(max_length=64, description="the uploading user or token, exactly")]
+FileQ = Annotated[str | None, Query(max_length=255, description="a part of the file name, any case")]
+CursorQ = Annotated[str | None, Query(max_length=200, description="the `next` of the page before; none: "
+                                                                  "the newest logs")]
+LimitQ = Annotated[int, Query(ge=1, le=500, description="logs per page")]
+
+
+@router.get("/logs")
+def list_logs(request: Request, session: SessionDep, _: ViewerDep, airframe_id: AirframeQ = None,
+              unassigned: UnassignedQ = False, verdict: VerdictQ = None, status: StatusQ = None,
+              flown_after: AfterTimeQ = None, flown_before: BeforeTimeQ = None, uploaded_by: UploaderQ = None,
+              file: FileQ = None, after: CursorQ = None, limit: LimitQ = PAGE_FLIGHTS) -> LogPage:
+    """Every log that matches all the filters given, newest upload first, in pages: follow `next` until
+    it is null. The order never changes, so a page never repeats or skips a log uploaded meanwhile."""
+    for name, when in (("flown_after", flown_after), ("flown_before", flown_before)):
+        if when is not None and when.tzinfo is None:
+            raise InputError(f"{name} needs a time zone (e.g. 2026-12-20T09:30:00Z)")
+    if unassigned and airframe_id is not None:
+        raise InputError("give airframe_id or unassigned, not both")
+    where = LogFilter(airframe_id=airframe_id, unassigned=unassigned, verdict=verdict, status=status,
+                      flown_after=flown_after, flown_before=flown_before, uploader=uploaded_by, file=file)
+    page, cursor = log_search.logs_page(session=session, where=where, after=after, limit=limit)
+    return LogPage(logs=[_log_row(request, e) for e in page], next=cursor)
+
+
+def _log_row(request: Request, entry: FlightEntry) -> LogRow:
+    log = entry.log
+    return LogRow(**_log_ref(request, entry).model_dump(), file=log.original_name,
+                  uploaded_at=log.uploaded_at, uploaded_by=log.uploader, flown_at=entry.when,
+                  verdict=entry.verdict)  # type: ignore[arg-type]
 
 
 @router.get("/logs/{log_id}", responses=NOT_FOUND)

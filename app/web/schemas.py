@@ -186,6 +186,19 @@ class Uploaded(LogRef):
                                                          "given now")
 
 
+class LogRow(LogRef):
+    file: str = Field(description="the uploaded file's name, sanitized")
+    uploaded_at: datetime
+    uploaded_by: str | None = Field(description="the user or token that uploaded it")
+    flown_at: datetime = Field(description="flight start (UTC) from the log, else the upload time")
+    verdict: Verdict = Field(description="of the latest analysis; unknown before one, or without a baseline")
+
+
+class LogPage(BaseModel):
+    logs: list[LogRow] = Field(description="newest upload first: one page of them (`limit`)")
+    next: str | None = Field(description="pass as `after` for the next page; null on the last one")
+
+
 class AssignIn(_In):
     airframe: Text = Field(description="the airframe's name; a new name makes a new airframe",
                            examples=["quad 7"])
