@@ -55,18 +55,28 @@ class _In(BaseModel):
 # -- logs and their analyses ------------------------------------------------------------------------
 
 class Engine(BaseModel):
-    version: str
-    mode: Literal["paper", "baseline"]
-    lag: int
-    delta_deg: float
-    arms: int
-    image_px: int
+    """The analysis engine and the snowflake parameters a result was made with (a result names them, so
+    that it stays explainable after the engine changes)."""
+
+    version: str = Field(description="the engine's version; changed whenever a score or verdict can move",
+                         examples=["0.5"])
+    mode: Literal["paper", "baseline"] = Field(
+        description="baseline: each axis scaled by the baseline's own range (the default); paper: the "
+                    "paper's per-window scaling")
+    lag: int = Field(description="the symmetrized dot pattern's lag, in samples")
+    delta_deg: float = Field(description="the angular gain of the snowflake's arms, in degrees")
+    arms: int = Field(description="the number of mirrored arms of the snowflake")
+    image_px: int = Field(description="the side of the scored (binary) snowflake grid, in pixels")
 
 
 class AxisStats(BaseModel):
-    healthy_mean: float
-    healthy_std: float
-    threshold: float
+    """How alike the baseline's own healthy stretches are on one axis."""
+
+    healthy_mean: float = Field(description="the mean similarity of a baseline stretch to the rest")
+    healthy_std: float = Field(description="the spread of those similarities")
+    threshold: float = Field(description="below this a flight of one group (16 s of steady flight) is a "
+                                         "fault; a longer flight's own threshold (`axes.<axis>.threshold`) "
+                                         "is higher, because a median over more groups varies less")
 
 
 class BaselineStrength(BaseModel):
@@ -88,23 +98,28 @@ class BaselineStrength(BaseModel):
 class BaselineRef(BaseModel):
     """The baseline an analysis was scored against (it may have been replaced since)."""
 
-    id: int
-    files: list[str]
-    log_ids: list[int]
-    note: str
-    axes: dict[Axis, AxisStats]
+    id: int = Field(description="the baseline's id (GET /api/v1/airframes/{id}/history lists them)")
+    files: list[str] = Field(description="the file names of its healthy flights")
+    log_ids: list[int] = Field(description="the ids of its healthy flights")
+    note: str = Field(description="what the maintainer noted when setting it")
+    axes: dict[Axis, AxisStats] = Field(description="per axis, how alike its healthy stretches are")
     strength: BaselineStrength | None = Field(description="null for a baseline set before engine 0.3")
 
 
 class HoverWindow(BaseModel):
-    start_s: float
-    end_s: float
+    """A steady stretch of the flight the score uses."""
+
+    start_s: float = Field(description="seconds since the log's start")
+    end_s: float = Field(description="seconds since the log's start")
 
 
 class AxisScore(BaseModel):
-    similarity: float = Field(description="Pearson r of the binary matrices, in [0, 1]")
-    threshold: float
-    verdict: Literal["healthy", "suspect", "fault"]
+    similarity: float = Field(description="Pearson r of the flight's binary snowflake and the baseline's, "
+                                          "in [0, 1]: the median over the flight's groups")
+    threshold: float = Field(description="below this, this flight (with as many groups as it has) is a "
+                                         "fault on this axis; it allows for the spread within and between "
+                                         "healthy flights")
+    verdict: Literal["healthy", "suspect", "fault"] = Field(description="this axis alone")
 
 
 class Evidence(BaseModel):
@@ -120,7 +135,9 @@ class Evidence(BaseModel):
 class Signal(BaseModel):
     """One signal of the second opinion, measured against the same airframe's baseline."""
 
-    name: Literal["motor_outputs", "rotor_line", "vibe", "accel_level"]
+    name: Literal["motor_outputs", "rotor_line", "vibe", "accel_level"] = Field(
+        description="motor_outputs: each motor's share of the output; rotor_line: the vibration spectrum; "
+                    "vibe: the autopilot's VIBE; accel_level: the accelerometer's spread")
     value: float | None = Field(description="motor_outputs: the hottest motor's share change (%); "
                                             "rotor_line: the vibration amplitude where the flight's spectrum "
                                             "rises most over the baseline's, as a ratio to it; vibe, "
@@ -129,7 +146,8 @@ class Signal(BaseModel):
     baseline: float | None = Field(description="the baseline's level there: that motor's share, the "
                                                "spectrum's amplitude density (m/s^2/sqrt(Hz)), VIBE or accel "
                                                "spread (m/s^2); null without data")
-    says: Literal["damage", "healthy", "no_data"]
+    says: Literal["damage", "healthy", "no_data"] = Field(
+        description="what this signal alone says; no_data when the log or the baseline lacks it")
     text: str = Field(description="the signal in words, with its numbers")
 
 
@@ -138,7 +156,7 @@ class SecondOpinion(BaseModel):
     verdict; a motor far above its share or a strong vibration line raises a healthy verdict to suspect,
     and the reason says so."""
 
-    signals: list[Signal]
+    signals: list[Signal] = Field(description="every signal, in a fixed order, with or without data")
     suspect_rotor: int | None = Field(description="the motor (ArduPilot numbering, from 1) whose output "
                                                   "rose most, once it stands out; named whatever the "
                                                   "verdict")
@@ -148,15 +166,19 @@ class SecondOpinion(BaseModel):
 class FlightAnalysis(BaseModel):
     """One flight of the ``analyze --json`` shape, with the engine and baseline it was scored with."""
 
-    engine: Engine
-    baseline: BaselineRef | None
-    file: str
-    status: Literal["ok", "no_hover", "no_baseline", "unreadable"]
-    error: str | None
-    hover_windows: list[HoverWindow]
-    axes: dict[Axis, AxisScore]
-    verdict: Verdict
-    reason: str
+    engine: Engine = Field(description="the engine and parameters it was made with")
+    baseline: BaselineRef | None = Field(description="the baseline it was scored against; null without one")
+    file: str = Field(description="the log's file name")
+    status: Literal["ok", "no_hover", "no_baseline", "unreadable"] = Field(
+        description="how the analysis went (the log's own `status` is its job's: queued, running, done, "
+                    "failed): ok, scored; no_hover, too little steady flight to score; no_baseline, the "
+                    "airframe has no baseline yet; unreadable, the log could not be read")
+    error: str | None = Field(description="why the log could not be read; null otherwise")
+    hover_windows: list[HoverWindow] = Field(description="the steady stretches found, oldest first")
+    axes: dict[Axis, AxisScore] = Field(description="per axis, when the flight was scored")
+    verdict: Verdict = Field(description="the flight's: healthy, suspect or fault; unknown when it could not "
+                                         "be judged (`reason` says what is missing)")
+    reason: str = Field(description="why, in words: the scores, the second opinion, or what is missing")
     evidence: Evidence | None = Field(description="the steady flight the score rests on (also for a flight "
                                                   "with too little of it); null when the flight was not "
                                                   "scored, and for analyses before engine 0.3")
@@ -167,9 +189,10 @@ class FlightAnalysis(BaseModel):
 
 
 class LogRef(BaseModel):
-    id: int
+    id: int = Field(description="the log's id")
     status: JobState = Field(description="of the log's latest analysis job")
-    airframe_id: int | None
+    airframe_id: int | None = Field(description="the airframe it is a flight of; null while unknown (a "
+                                                "log naming no board, uploaded without an airframe name)")
     url: str = Field(description="the flight's HTML page")
     api_url: str = Field(description="this log in the API (GET it for its state and verdict); an upload's "
                                      "answer gives it as its Location header too")
@@ -188,7 +211,7 @@ class Uploaded(LogRef):
 
 class LogRow(LogRef):
     file: str = Field(description="the uploaded file's name, sanitized")
-    uploaded_at: datetime
+    uploaded_at: datetime = Field(description="when it was uploaded (UTC)")
     uploaded_by: str | None = Field(description="the user or token that uploaded it")
     flown_at: datetime = Field(description="flight start (UTC) from the log, else the upload time")
     verdict: Verdict = Field(description="of the latest analysis; unknown before one, or without a baseline")

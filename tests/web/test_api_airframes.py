@@ -3,6 +3,8 @@ missing things, and the OpenAPI document."""
 
 from __future__ import annotations
 
+import json
+import re
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -132,3 +134,26 @@ def test_the_openapi_document_describes_the_api(server: Server) -> None:
     schemas = spec["components"]["schemas"]
     assert {"LogDetail", "FlightAnalysis", "AirframeOut", "AirframeHistoryOut", "BaselineOut"} <= set(schemas)
     assert schemas["AxisScore"]["properties"]["verdict"]["enum"] == ["healthy", "suspect", "fault"]
+
+
+def test_every_field_of_the_log_and_analysis_shapes_is_described(server: Server) -> None:
+    with server.client(server.token("viewer")) as client:
+        schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    undescribed, seen = [], set()
+
+    def walk(name: str) -> None:
+        if name in seen:
+            return
+        seen.add(name)
+        for field, spec in schemas[name].get("properties", {}).items():
+            if not spec.get("description"):
+                undescribed.append(f"{name}.{field}")
+            for ref in re.findall(r'"#/components/schemas/(\w+)"', json.dumps(spec)):
+                walk(ref)
+
+    for shape in ("LogDetail", "Uploaded", "LogPage", "FlightAnalysis"):
+        walk(shape)
+    assert {"FlightAnalysis", "AxisScore", "SecondOpinion", "Signal", "LogRow"} <= seen
+    assert undescribed == []
+    threshold = schemas["AxisStats"]["properties"]["threshold"]["description"]
+    assert "one group" in threshold and "axes.<axis>.threshold" in threshold  # why two thresholds differ
