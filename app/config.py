@@ -44,6 +44,10 @@ class Settings(BaseSettings):
     job_retry_base_s: float = Field(default=5.0, ge=0)
     # only the fallback: a new job wakes idle workers at once (app.services.wakeup)
     worker_poll_s: float = Field(default=5.0, gt=0)
+    # webhook deliveries (app.services.webhooks): tries, the first pause (doubling), and the answer's wait
+    webhook_max_attempts: int = Field(default=6, ge=1)
+    webhook_retry_base_s: float = Field(default=10.0, ge=0)
+    webhook_timeout_s: float = Field(default=10.0, gt=0)
     session_max_age_s: int = Field(default=14 * 24 * 3600, gt=0)
     # failed logins allowed per account and per client address within the window (app.web.login_limits)
     login_failures_per_account: int = Field(default=5, ge=1)

@@ -22,8 +22,9 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
 from app.db.engine import make_engine, session_factory
+from app.db.models import Job
 from app.errors import PropwatchError
-from app.services import analyses, jobs, wakeup
+from app.services import analyses, jobs, wakeup, webhooks
 
 log = logging.getLogger(__name__)
 GRACE_S = 30.0  # after a stop request, how long the current job may still run before it is released
@@ -117,11 +118,29 @@ def _record(attempt: _Attempt, factory: sessionmaker[Session], settings: Setting
         with factory() as session:
             status = jobs.fail(session=session, job_id=job_id, worker=worker, error=user_error(err),
                                retry_base_s=settings.job_retry_base_s, final=final)
+            if status == "failed":
+                _tell_failed(session, settings, job_id, user_error(err))
     except SQLAlchemyError as db_err:  # the lease runs out and the job is claimed again
         return f"failed ({user_error(err)}), and not recorded: {type(db_err).__name__}"
     if status is None:
         return f"failed ({user_error(err)}) after it was taken over by another worker"
     return f"{'failed' if status == 'failed' else 'to be retried'}: {user_error(err)}"
+
+
+def _send_webhooks(factory: sessionmaker[Session], settings: Settings) -> None:
+    """The due webhook deliveries, between jobs: a database that is down only delays them."""
+    try:
+        webhooks.deliver_due(factory=factory, settings=settings)
+    except SQLAlchemyError as err:
+        log.warning("webhook deliveries wait: the database is unavailable (%s)", type(err).__name__)
+
+
+def _tell_failed(session: Session, settings: Settings, job_id: int, error: str) -> None:
+    job = session.get(Job, job_id)
+    if job is not None:
+        webhooks.queue(session=session, settings=settings, log=job.log, event="job_failed",
+                       detail={"error": error, "attempts": job.attempts})
+        session.commit()
 
 
 def _run_one(factory: sessionmaker[Session], settings: Settings, job_id: int, log_id: int, attempts: int,
@@ -192,6 +211,7 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
             if expired:
                 log.info("gave up %d job(s) whose worker stopped responding on the last attempt", expired)
             if ids is None:
+                _send_webhooks(factory, settings)
                 if idle_exit:
                     break
                 _idle(waiter, stop, settings.worker_poll_s)
@@ -199,6 +219,7 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
             claimed += 1
             if not _run_one(factory, settings, *ids, name, stop, grace_s):
                 break
+            _send_webhooks(factory, settings)
     finally:
         if waiter is not None:
             waiter.close()

@@ -192,6 +192,46 @@ class MaintenanceEvent(Base):
     retired_baseline_id: Mapped[int | None] = mapped_column(ForeignKey("baselines.id", ondelete="SET NULL"))
 
 
+class Webhook(Base):
+    """Where to tell a fleet's tooling about a flight judged suspect or fault, or a job that failed: a URL
+    and the secret its deliveries are signed with; for one airframe or (airframe_id None) the fleet."""
+
+    __tablename__ = "webhooks"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(128))
+    url: Mapped[str] = mapped_column(String(2000))
+    secret: Mapped[str] = mapped_column(String(256))  # kept: every delivery is signed with it
+    airframe_id: Mapped[int | None] = mapped_column(ForeignKey("airframes.id", ondelete="CASCADE"))
+    created_by: Mapped[str | None] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class WebhookDelivery(Base):
+    """One event to one webhook: sent by a worker, sent again after a growing pause until it is taken
+    (2xx) or its attempts run out. The delivery log admins read."""
+
+    __tablename__ = "webhook_deliveries"
+    # a worker takes the next due one: (status, run_after); a webhook's log, newest first: (webhook_id, id)
+    __table_args__ = (Index("ix_deliveries_due", "status", "run_after"),
+                      Index("ix_deliveries_webhook", "webhook_id", "id"))
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    webhook_id: Mapped[int] = mapped_column(ForeignKey("webhooks.id", ondelete="CASCADE"))
+    event: Mapped[str] = mapped_column(String(32))  # verdict | job_failed
+    log_id: Mapped[int | None] = mapped_column(ForeignKey("flight_logs.id", ondelete="SET NULL"))
+    body: Mapped[str] = mapped_column(Text)  # the JSON sent, byte for byte what is signed
+    status: Mapped[str] = mapped_column(String(16), default="queued")  # queued | sending | delivered | failed
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    max_attempts: Mapped[int] = mapped_column(Integer, default=6)
+    run_after: Mapped[datetime] = mapped_column(default=utcnow)
+    lease_until: Mapped[datetime | None]
+    last_status: Mapped[int | None]  # the receiver's last HTTP status; None: no answer
+    last_error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    delivered_at: Mapped[datetime | None]
+
+
 class BaselineLog(Base):
     __tablename__ = "baseline_logs"
 

@@ -26,7 +26,7 @@ from app.db.models import Airframe, Analysis, AxisResult, Baseline, FlightLog, J
 from app.errors import AnalysisError, LogFormatError
 from app.logs import FlightLog as ParsedLog
 from app.logs import read_log
-from app.services import airframes, flight_plots, jobs, kept_features, maintenance
+from app.services import airframes, flight_plots, jobs, kept_features, maintenance, webhooks
 from app.store import blob_key, images_prefix, open_store
 
 log = logging.getLogger(__name__)
@@ -165,6 +165,11 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
             _remove(settings, images)
             return False
         session.add(analysis)
+        row = session.get(FlightLog, log_id)
+        if row is not None:  # told in the same transaction: no event for a verdict that was not stored
+            rotor = (analysis.details or {}).get("suspect_rotor")
+            webhooks.for_analysis(session=session, settings=settings, log=row, verdict=analysis.verdict,
+                                  reason=analysis.reason, suspect_rotor=rotor)
         session.commit()
     return True
 

@@ -1,17 +1,20 @@
-"""The admin part of the REST API: users (their role, disabled, a password reset, their logins ended)
-and API tokens."""
+"""The admin part of the REST API: users (their role, disabled, a password reset, their logins ended),
+API tokens, and webhooks with their delivery log."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Query, Response
 
 from app.db.engine import begin_write
-from app.services import accounts, history, logins, users
+from app.services import accounts, history, logins, users, webhooks
 from app.web.deps import AdminDep, Id, SessionDep
 from app.web.schemas import (
     API_ERRORS,
+    MAX_ID,
+    DeliveryOut,
+    DeliveryPage,
     SessionsEnded,
     TokenCreated,
     TokenIn,
@@ -19,6 +22,8 @@ from app.web.schemas import (
     UserChange,
     UserIn,
     UserOut,
+    WebhookIn,
+    WebhookOut,
     problem,
 )
 
@@ -90,3 +95,44 @@ def end_sessions(user_id: Id, session: SessionDep, principal: AdminDep) -> Sessi
                            actor=principal.name)
     session.commit()
     return SessionsEnded(ended=ended)
+
+
+NO_WEBHOOK: dict[int | str, dict[str, Any]] = {404: problem("no such webhook")}
+
+
+@router.get("/webhooks")
+def list_webhooks(session: SessionDep, _: AdminDep) -> list[WebhookOut]:
+    return [WebhookOut.model_validate(h) for h in webhooks.hooks(session=session)]
+
+
+@router.post("/webhooks", status_code=201, responses={
+    400: problem("not an http(s) URL, or a secret too short"), 404: problem("no such airframe")})
+def create_webhook(body: WebhookIn, session: SessionDep, principal: AdminDep) -> WebhookOut:
+    """A webhook for a fleet's tooling: each flight judged suspect or fault, and each analysis that fails
+    for good, is POSTed to it as JSON, signed with the secret, and sent again with a growing pause until
+    the receiver answers 2xx (its delivery log says how it went)."""
+    begin_write(session)
+    hook = webhooks.create(session=session, name=body.name, url=body.url, secret=body.secret,
+                           airframe_id=body.airframe_id, actor=principal.name)
+    session.commit()
+    return WebhookOut.model_validate(hook)
+
+
+@router.delete("/webhooks/{webhook_id}", status_code=204, responses=NO_WEBHOOK)
+def delete_webhook(webhook_id: Id, session: SessionDep, principal: AdminDep) -> Response:
+    """Delete a webhook with its delivery log; deliveries not sent yet are dropped."""
+    begin_write(session)
+    webhooks.delete(session=session, webhook_id=webhook_id, actor=principal.name)
+    session.commit()
+    return Response(status_code=204)
+
+
+BeforeQ = Annotated[int | None, Query(ge=1, le=MAX_ID, description="the `next` of the page before")]
+
+
+@router.get("/webhooks/{webhook_id}/deliveries", responses=NO_WEBHOOK)
+def webhook_deliveries(webhook_id: Id, session: SessionDep, _: AdminDep, before: BeforeQ = None,
+                       limit: Annotated[int, Query(ge=1, le=500)] = 100) -> DeliveryPage:
+    """The webhook's delivery log, newest first."""
+    rows, after = webhooks.deliveries(session=session, webhook_id=webhook_id, before=before, limit=limit)
+    return DeliveryPage(deliveries=[DeliveryOut.model_validate(r) for r in rows], next=after)

@@ -377,3 +377,53 @@ class MaintenanceOut(BaseModel):
 class MaintenancePage(BaseModel):
     events: list[MaintenanceOut] = Field(description="last recorded first")
     next: int | None = Field(description="pass as `before` for the next page; null on the last page")
+
+
+# -- webhooks ------------------------------------------------------------------------------------------
+
+class WebhookIn(_In):
+    name: Text = Field(default="", max_length=128, description="what it is for (default: the URL's host)")
+    url: Text = Field(max_length=2000, description="where deliveries are POSTed (http or https)",
+                      examples=["https://ci.example.com/propwatch"])
+    secret: Text = Field(min_length=16, max_length=256,
+                         description="signs each delivery: X-Propwatch-Signature is sha256=<hex HMAC-SHA256 "
+                                     "of the body with this secret>; never shown again")
+    airframe_id: DbId | None = Field(default=None, description="only this airframe's events; null: the "
+                                                               "whole fleet's")
+
+
+class WebhookOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    url: str
+    airframe_id: int | None = Field(description="the airframe whose events it gets; null: every airframe")
+    created_by: str | None
+    created_at: datetime
+
+
+class DeliveryOut(BaseModel):
+    """One event sent to a webhook, and how its sending went."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    event: Literal["verdict", "job_failed"] = Field(description="verdict: a flight judged suspect or fault; "
+                                                                "job_failed: an analysis failed for good")
+    log_id: int | None = Field(description="the flight it is about; null once the log was deleted")
+    status: Literal["queued", "sending", "delivered", "failed"] = Field(
+        description="queued: waiting for its (next) try; failed: every try was refused")
+    attempts: int = Field(description="tries so far")
+    max_attempts: int
+    run_after: datetime = Field(description="when it is tried next, while queued")
+    last_status: int | None = Field(description="the receiver's last HTTP status; null: no answer")
+    last_error: str | None = Field(description="why the last try was not taken")
+    created_at: datetime
+    delivered_at: datetime | None
+    body: str = Field(description="the JSON sent, exactly as signed")
+
+
+class DeliveryPage(BaseModel):
+    deliveries: list[DeliveryOut] = Field(description="newest first")
+    next: int | None = Field(description="pass as `before` for older ones; null on the last page")

@@ -52,7 +52,9 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/users"): "admin", ("POST", "/api/v1/users"): "admin",
     ("PATCH", "/api/v1/users/{user_id}"): "admin", ("DELETE", "/api/v1/users/{user_id}/sessions"): "admin",
     ("GET", "/api/v1/tokens"): "admin", ("POST", "/api/v1/tokens"): "admin",
-    ("DELETE", "/api/v1/tokens/{token_id}"): "admin",
+    ("DELETE", "/api/v1/tokens/{token_id}"): "admin", ("GET", "/api/v1/webhooks"): "admin",
+    ("POST", "/api/v1/webhooks"): "admin", ("DELETE", "/api/v1/webhooks/{webhook_id}"): "admin",
+    ("GET", "/api/v1/webhooks/{webhook_id}/deliveries"): "admin",
 }
 PARAMETER = re.compile(r"\{(\w+)\}")
 
