@@ -1,6 +1,6 @@
-"""Admins' pages: users (their role, disabled, a new password, their logins ended) and API tokens (a
-new token is shown once, then only its prefix). Each form's request read who is logged in: its writes
-start with ``begin_write``."""
+"""Admins' pages: users (their role, disabled, a new password, their logins ended), API tokens (a
+new token is shown once, then only its prefix) and webhooks with their latest deliveries. Each form's
+request read who is logged in: its writes start with ``begin_write``."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from fastapi.responses import Response
 
 from app.db.engine import begin_write
 from app.db.models import ROLES
-from app.services import accounts, history, logins, users
+from app.services import accounts, history, logins, users, webhooks
 from app.web.deps import AdminDep, Id, SessionDep, SettingsDep
 from app.web.render import FORM_ERRORS, attempt, flash, page, see_other
 from app.web.schemas import Text
@@ -115,3 +115,39 @@ def revoke_token(request: Request, session: SessionDep, principal: AdminDep, tok
 
     begin_write(session)
     return attempt(request, session, "/admin/tokens", action)
+
+
+WEBHOOK_DELIVERIES_SHOWN = 20  # per webhook; the API pages through all of them
+
+
+@router.get("/webhooks")
+def webhooks_page(request: Request, session: SessionDep, principal: AdminDep) -> Response:
+    hooks = webhooks.hooks(session=session)
+    recent = {h.id: webhooks.deliveries(session=session, webhook_id=h.id, before=None,
+                                        limit=WEBHOOK_DELIVERIES_SHOWN)[0] for h in hooks}
+    return page(request, "admin_webhooks.html", principal, hooks=hooks, recent=recent,
+                airframes=dict(history.airframe_names(session=session)))
+
+
+@router.post("/webhooks")
+def create_webhook(request: Request, session: SessionDep, principal: AdminDep, url: Annotated[Text, Form()],
+                   secret: Annotated[str, Form()], name: Annotated[Text, Form()] = "",
+                   airframe_id: Annotated[str, Form()] = "") -> Response:
+    def action() -> str:
+        frame = int(airframe_id) if airframe_id.strip().isdigit() else None
+        hook = webhooks.create(session=session, name=name, url=url, secret=secret, airframe_id=frame,
+                               actor=principal.name)
+        return f"webhook {hook.name} added: suspect and fault verdicts and failed analyses are sent to it"
+
+    begin_write(session)
+    return attempt(request, session, "/admin/webhooks", action)
+
+
+@router.post("/webhooks/{webhook_id}/delete")
+def delete_webhook(request: Request, session: SessionDep, principal: AdminDep, webhook_id: Id) -> Response:
+    def action() -> str:
+        webhooks.delete(session=session, webhook_id=webhook_id, actor=principal.name)
+        return "webhook deleted with its delivery log"
+
+    begin_write(session)
+    return attempt(request, session, "/admin/webhooks", action)

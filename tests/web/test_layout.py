@@ -20,7 +20,7 @@ from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from app.db.engine import session_scope
 from app.db.models import FlightLog
-from app.services import ingest
+from app.services import ingest, webhooks
 from tests.conftest import realdata_path
 from tests.web.conftest import PASSWORD, Server
 from tests.web.pages_support import run_jobs
@@ -75,10 +75,18 @@ def test_every_page_fits_a_phone_and_a_desktop_without_errors_or_outside_request
     with server.factory() as session:
         airframe = session.get_one(FlightLog, cut).airframe_id
     server.user("ada", "admin")
+    with server.factory() as session:  # a webhook with a delivery, for its page's table
+        hook = webhooks.create(session=session, name="ci", url="http://127.0.0.1:9/hook", secret="s" * 16,
+                               airframe_id=airframe, actor="tests")
+        cut_log = session.get_one(FlightLog, cut)
+        webhooks.queue(session=session, settings=server.settings, log=cut_log, event="verdict",
+                       detail={"verdict": "suspect"})
+        session.commit()
+        assert hook.id
     pages = {"fleet": "/", "airframe": f"/airframes/{airframe}", "flight": f"/flights/{cut}",
              "flight-truncated": f"/flights/{truncated}", "flight-octo": f"/flights/{octo}",
              "upload": "/upload", "uploads": "/uploads", "account": "/account", "users": "/admin/users",
-             "tokens": "/admin/tokens", "not-found": "/flights/999999",
+             "tokens": "/admin/tokens", "webhooks": "/admin/webhooks", "not-found": "/flights/999999",
              **{f"flight-{name}": f"/flights/{log_id}" for name, log_id in others.items()}}
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     problems: list[str] = []

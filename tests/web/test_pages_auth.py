@@ -68,7 +68,7 @@ def test_a_wrong_password_shows_the_form_again(server: Server, browsers: Browser
 
 
 @pytest.mark.parametrize("path", ["/", "/airframes/1", "/flights/1", "/upload", "/uploads?ids=1",
-                                  "/admin/users", "/admin/tokens"])
+                                  "/admin/users", "/admin/tokens", "/admin/webhooks"])
 def test_logged_out_browsers_are_sent_to_login(server: Server, browsers: Browsers, path: str) -> None:
     with browsers() as client:
         answer = client.get(path)
@@ -90,7 +90,8 @@ def test_unknown_pages_are_an_error_page_for_browsers_and_detail_for_scripts(ser
 
 
 @pytest.mark.parametrize(("role", "links"), [("viewer", ["/"]), ("maintainer", ["/", "/upload"]),
-                                           ("admin", ["/", "/upload", "/admin/users", "/admin/tokens"])])
+                                           ("admin", ["/", "/upload", "/admin/users", "/admin/tokens",
+                                                     "/admin/webhooks"])])
 def test_an_error_page_keeps_the_navigation_of_who_is_logged_in(server: Server, browsers: Browsers, role: str,
                                                                 links: list[str]) -> None:
     client = logged_in(server, browsers, role)

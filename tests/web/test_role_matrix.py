@@ -54,7 +54,8 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/tokens"): "admin", ("POST", "/api/v1/tokens"): "admin",
     ("DELETE", "/api/v1/tokens/{token_id}"): "admin", ("GET", "/api/v1/webhooks"): "admin",
     ("POST", "/api/v1/webhooks"): "admin", ("DELETE", "/api/v1/webhooks/{webhook_id}"): "admin",
-    ("GET", "/api/v1/webhooks/{webhook_id}/deliveries"): "admin",
+    ("GET", "/api/v1/webhooks/{webhook_id}/deliveries"): "admin", ("GET", "/admin/webhooks"): "admin",
+    ("POST", "/admin/webhooks"): "admin", ("POST", "/admin/webhooks/{webhook_id}/delete"): "admin",
 }
 PARAMETER = re.compile(r"\{(\w+)\}")
 

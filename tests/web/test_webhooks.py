@@ -22,6 +22,7 @@ from app.worker import run_worker
 from tests.conftest import realdata_path
 from tests.web.api_support import problem, upload
 from tests.web.conftest import Server
+from tests.web.pages_support import Browsers, csrf_of, logged_in, one, soup, text
 
 SECRET = "a-webhook-secret-of-some-length"
 HEALTHY = "csv/quadcarbono_M1_Hnominal_corto_inertial.csv"
@@ -153,3 +154,22 @@ def test_a_receiver_that_never_takes_it_fails_the_delivery_after_its_attempts(
         assert (row.status, row.attempts, row.last_status) == ("failed", 3, 500)
         assert row.last_error == "the receiver answered 500"
     assert len(_Receiver.got) == 3
+
+
+def test_an_admin_adds_and_deletes_a_webhook_on_its_page(server: Server, browsers: Browsers,
+                                                        receiver: str) -> None:
+    client = logged_in(server, browsers, "admin")
+    form = one(soup(client.get("/admin/webhooks")), "#webhook-form")
+    added = client.post("/admin/webhooks", data={"csrf_token": csrf_of(form), "name": "ci", "url": receiver,
+                                                 "secret": SECRET, "airframe_id": ""})
+    assert added.status_code == 303
+    listed = soup(client.get("/admin/webhooks"))
+    assert "webhook ci added" in text(listed, ".flash")
+    section = one(listed, "section.webhook")
+    assert text(section, "code.url") == receiver and "the whole fleet" in text(section, "p.where")
+    refused = client.post("/admin/webhooks", data={"csrf_token": csrf_of(form), "url": "ftp://x",
+                                                   "secret": SECRET})
+    assert refused.status_code == 303 and "http://" in text(soup(client.get("/admin/webhooks")), ".flash")
+    delete = one(section, "form[action$='/delete']")
+    assert client.post(str(delete["action"]), data={"csrf_token": csrf_of(delete)}).status_code == 303
+    assert not soup(client.get("/admin/webhooks")).select("section.webhook")
