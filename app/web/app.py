@@ -71,8 +71,10 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     ensure_dirs(settings)
     engine = engine or make_engine(settings.db_url)
     # /docs and /openapi.json are routes below, behind a login like everything but /healthz and /login
+    # operation ids are the routes' function names (upload_log, get_log): what generated clients call
     app = FastAPI(title="propwatch", version="0.1.0", docs_url=None, redoc_url=None, openapi_url=None,
-                  description="Propeller damage from flight logs: uploads, analyses, baselines, history.")
+                  description="Propeller damage from flight logs: uploads, analyses, baselines, history.",
+                  generate_unique_id_function=lambda route: route.name)
     app.state.settings = settings
     app.state.engine = engine
     app.state.session_factory = session_factory(engine)
