@@ -42,14 +42,17 @@ def begin_write(session: Session) -> None:
 
 
 def make_engine(url: str) -> Engine:
-    """An engine for ``url``; SQLite gets WAL, a busy timeout and foreign keys on every connection."""
+    """An engine for ``url``; SQLite gets WAL, a busy timeout and foreign keys on every connection,
+    PostgreSQL no JIT."""
     parsed = make_url(url)
     if parsed.get_backend_name() == "sqlite":
         engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 10})
         event.listen(engine, "connect", _sqlite_pragmas)
         event.listen(engine, "begin", _sqlite_begin)
         return engine
-    return create_engine(url, pool_pre_ping=True)
+    # no JIT: it compiles a keyset page's plan for 10-20 ms when the planner's costs are high (a filter
+    # over 100,000 logs), more than the page takes to run (bench/log_list.py)
+    return create_engine(url, pool_pre_ping=True, connect_args={"options": "-c jit=off"})
 
 
 def session_factory(engine: Engine) -> sessionmaker[Session]:

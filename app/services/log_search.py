@@ -10,8 +10,9 @@ from __future__ import annotations
 import base64
 from dataclasses import dataclass
 from datetime import datetime
+from typing import Any
 
-from sqlalchemy import Select, and_, func, or_, select
+from sqlalchemy import Select, case, func, select
 from sqlalchemy.orm import Session, aliased
 from sqlalchemy.sql.selectable import ScalarSelect
 
@@ -50,10 +51,13 @@ def _after(cursor: str) -> int:
                          ) from None
 
 
-def _latest(model: type[Analysis] | type[Job]) -> ScalarSelect[int]:
-    """The id of a log's latest analysis or job, correlated to the outer log (an index on (log_id, id))."""
-    latest = select(func.max(model.id)).where(model.log_id == FlightLog.id)
-    return latest.correlate(FlightLog).scalar_subquery()
+def _latest(model: type[Analysis] | type[Job], column: str) -> ScalarSelect[Any]:
+    """``column`` of the log's latest analysis or job, as a subquery per log that the (log_id, id) index
+    answers from its end: the database walks the logs newest first and stops at a page's worth (a join
+    on every log's latest row, or an OR of EXISTS, makes it read them all)."""
+    row = aliased(model)
+    return (select(getattr(row, column)).where(row.log_id == FlightLog.id).order_by(row.id.desc()).limit(1)
+            .correlate(FlightLog).scalar_subquery())
 
 
 def _filtered(f: LogFilter) -> Select[FlightLog]:
@@ -71,22 +75,12 @@ def _filtered(f: LogFilter) -> Select[FlightLog]:
     if f.file:
         escaped = f.file.lower().replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
         query = query.where(func.lower(FlightLog.original_name).like(f"%{escaped}%", escape="\\"))
-    if f.verdict is not None:
-        latest = aliased(Analysis)
-        query = query.outerjoin(latest, latest.id == _latest(Analysis))
-        verdict = func.coalesce(latest.verdict, "unknown")
-        query = query.where(verdict == f.verdict)
-    if f.status is not None:
-        job = aliased(Job)
-        query = query.outerjoin(job, job.id == _latest(Job))
+    if f.verdict is not None:  # a log never analysed is unknown, as FlightEntry says
+        query = query.where(func.coalesce(_latest(Analysis, "verdict"), "unknown") == f.verdict)
+    if f.status is not None:  # the latest job's; without a job, done once analysed, else queued
         analysed = select(Analysis.id).where(Analysis.log_id == FlightLog.id).correlate(FlightLog).exists()
-        # as FlightEntry says it: the latest job's status; without a job, done once analysed
-        if f.status == "done":
-            query = query.where(or_(job.status == "done", and_(job.id.is_(None), analysed)))
-        elif f.status == "queued":
-            query = query.where(or_(job.status == "queued", and_(job.id.is_(None), ~analysed)))
-        else:
-            query = query.where(job.status == f.status)
+        fallback = case((analysed, "done"), else_="queued")
+        query = query.where(func.coalesce(_latest(Job, "status"), fallback) == f.status)
     return query
 
 
