@@ -4,16 +4,15 @@ state, the trend of the newest eight. On SQLite and PostgreSQL."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import Engine, event, select
+from sqlalchemy import Engine, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.db.models import Airframe, Analysis, FlightLog, Job
 from app.services import history
+from tests.statements import counted
 
 START = datetime(2026, 6, 1, tzinfo=UTC)
 VERDICTS = ["healthy", "suspect", "fault", "healthy", "unknown"]
@@ -52,23 +51,8 @@ def _seed(factory: sessionmaker[Session], airframes: int, flights: int, offset: 
     return expected
 
 
-@contextmanager
-def _counted(engine: Engine) -> Iterator[list[str]]:
-    """The statements ``engine`` sends while the block runs."""
-    seen: list[str] = []
-
-    def count(_conn: Any, _cursor: Any, statement: str, *_args: Any) -> None:
-        seen.append(statement)
-
-    event.listen(engine, "before_cursor_execute", count)
-    try:
-        yield seen
-    finally:
-        event.remove(engine, "before_cursor_execute", count)
-
-
 def _statements(engine: Engine, factory: sessionmaker[Session]) -> tuple[int, list[tuple[Any, ...]]]:
-    with _counted(engine) as seen, factory() as session:
+    with counted(engine) as seen, factory() as session:
         rows = history.fleet(session=session)
         shown = [(r.airframe.name, r.flights, r.last.log.id if r.last else None, r.verdict,
                   r.last.status if r.last else None, r.trend) for r in rows]
@@ -100,7 +84,7 @@ def test_one_airframe_costs_the_same_statements_as_the_fleet_does(engine: Engine
     expected = _seed(factory, airframes=3, flights=12, offset=0)
     with factory() as session:
         ids = {a.name: a.id for a in session.scalars(select(Airframe))}
-    with _counted(engine) as seen, factory() as session:
+    with counted(engine) as seen, factory() as session:
         one = history.summary(session=session, airframe_id=ids["frame-1"])
     want = expected["frame-1"]
     assert (one.flights, one.last.log.id if one.last else None, one.verdict, one.trend) == (
@@ -115,7 +99,7 @@ def test_an_airframe_history_costs_the_same_statements_for_any_number_of_flights
         _seed(factory, airframes=1, flights=flights, offset=offset)
         with factory() as session:
             frame_id = session.scalars(select(Airframe.id).where(Airframe.name == f"frame-{offset}")).one()
-        with _counted(engine) as seen, factory() as session:
+        with counted(engine) as seen, factory() as session:
             record = history.history(session=session, airframe_id=frame_id)
             verdicts = [f.verdict for f in record.flights]
             axes = [f.similarity("z") for f in record.flights]

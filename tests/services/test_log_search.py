@@ -4,18 +4,17 @@ page costs the same statements at any size, and logs uploaded between pages do n
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
 from datetime import timedelta
 from typing import Any
 
 import pytest
-from sqlalchemy import Engine, event
+from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.errors import InputError
 from app.services.log_search import LogFilter, logs_page
 from tests.log_seed import START, seed_logs
+from tests.statements import counted
 
 LOGS = 5_000
 
@@ -28,20 +27,6 @@ def _walk(factory: sessionmaker[Session], where: LogFilter, limit: int) -> list[
         pages.append([e.log.id for e in page])
         if after is None:
             return pages
-
-
-@contextmanager
-def _counted(engine: Engine) -> Iterator[list[str]]:
-    seen: list[str] = []
-
-    def count(_conn: Any, _cursor: Any, statement: str, *_args: Any) -> None:
-        seen.append(statement)
-
-    event.listen(engine, "before_cursor_execute", count)
-    try:
-        yield seen
-    finally:
-        event.remove(engine, "before_cursor_execute", count)
 
 
 def test_five_thousand_logs_come_back_complete_once_each_under_every_filter(
@@ -81,7 +66,7 @@ def test_a_page_costs_the_same_statements_at_any_size(engine: Engine, factory: s
     for where in (LogFilter(), LogFilter(verdict="unknown", status="queued")):
         counts = []
         for limit in (5, 500):
-            with _counted(engine) as seen, factory() as session:
+            with counted(engine) as seen, factory() as session:
                 page, _ = logs_page(session=session, where=where, after=None, limit=limit)
                 assert page and all(e.analysis is None or e.analysis.axes == [] for e in page)
             counts.append(len(seen))

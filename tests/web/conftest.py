@@ -21,6 +21,7 @@ from app.db.engine import make_engine, session_factory, session_scope
 from app.db.migrate import upgrade
 from app.services import users
 from app.web.app import create_app
+from app.worker import run_worker
 from tests.pg import fresh_postgres_url
 
 SECRET = "test-secret-" + "x" * 40
@@ -146,3 +147,16 @@ def browsers(request: pytest.FixtureRequest) -> Iterator[Callable[[], httpx.Clie
     yield new
     for client in opened:
         client.close()
+
+
+@pytest.fixture
+def worked(server: Server) -> Iterator[Server]:
+    """The server with a worker thread that polls for jobs, as `propwatch serve` runs one."""
+    stop = threading.Event()
+    thread = threading.Thread(target=run_worker, args=(server.settings,),
+                              kwargs={"name": "client-tests", "stop": stop, "factory": server.factory},
+                              daemon=True)
+    thread.start()
+    yield server
+    stop.set()
+    thread.join(timeout=30)

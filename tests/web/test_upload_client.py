@@ -5,13 +5,8 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import threading
-from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
-
-from app.worker import run_worker
 from tests.conftest import realdata_path
 from tests.web.api_support import run_jobs
 from tests.web.conftest import Server
@@ -26,19 +21,6 @@ def upload(*args: str | Path, token: str | None) -> subprocess.CompletedProcess[
         env["PROPWATCH_TOKEN"] = token
     return subprocess.run([sys.executable, "-m", "app.cli", "upload", "--quiet", *map(str, args)],
                           capture_output=True, text=True, timeout=300, env=env)
-
-
-@pytest.fixture
-def worked(server: Server) -> Iterator[Server]:
-    """The server with a worker thread that polls for jobs."""
-    stop = threading.Event()
-    thread = threading.Thread(target=run_worker, args=(server.settings,),
-                              kwargs={"name": "client-tests", "stop": stop, "factory": server.factory},
-                              daemon=True)
-    thread.start()
-    yield server
-    stop.set()
-    thread.join(timeout=30)
 
 
 def test_upload_wait_and_fail_on(worked: Server) -> None:

@@ -8,14 +8,12 @@ import os
 import subprocess
 import sys
 import threading
-from collections.abc import Iterator
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import pytest
 
 from app.client import upload
-from app.worker import run_worker
 from tests.conftest import realdata_path
 from tests.web.conftest import Server
 
@@ -26,18 +24,6 @@ DAMAGED = "csv/quadcarbono_1000_M1_Hasymm164_1000g_inertial.csv"
 def _run(*args: str | Path, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "app.cli", "upload", *map(str, args)],
                           capture_output=True, text=True, timeout=300, env=env)
-
-
-@pytest.fixture
-def worked(server: Server) -> Iterator[Server]:
-    stop = threading.Event()
-    thread = threading.Thread(target=run_worker, args=(server.settings,),
-                              kwargs={"name": "gate-tests", "stop": stop, "factory": server.factory},
-                              daemon=True)
-    thread.start()
-    yield server
-    stop.set()
-    thread.join(timeout=30)
 
 
 def _thirds(tmp: Path) -> list[Path]:
