@@ -50,9 +50,9 @@ MOTOR_NAME_PCT = 1.0
 # A line in the spectrum this many times the baseline's strongest nearby amplitude says damage and, like
 # a motor far above its share, raises a flight the snowflakes call healthy to suspect (bench/rotor_lines.py).
 # Healthy pairs of flights reach 1.38 (real: propcut, halves of the CSV and octo flights) and 1.79
-# (simulated fleets with payload, wind and vibration varied); the octo's 35 mm cut gives 2.80-2.89, the
+# (simulated fleets with payload, wind and vibration varied); the octo's 35 mm cut gives 2.88-3.10, the
 # CSV hexacopter's chip 2.87-3.68, the CSV quads' 4.7-6.9, simulated 5-20 g*mm chips at 400 Hz 4.4-34.
-# The propcut quad's cuts stay at or below 1.56: its 25 Hz stream hides the rotors' lines.
+# The propcut quad's cuts stay at or below 1.29: its 25 Hz stream hides the rotors' lines.
 LINE_DAMAGE_RATIO = 2.0
 # Largest per-axis VIBE ratio: healthy vs healthy up to 1.5x (propcut), the 35 mm octo cut 8-9x (x).
 VIBE_DAMAGE_RATIO = 2.0

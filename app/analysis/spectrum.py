@@ -28,6 +28,10 @@ MAX_BINS = 1024  # kept per axis; batch-sampled kHz streams are averaged down to
 MAX_SEGMENTS = 128  # averaged, evenly spread over the flight, as many as a flight is scored on
 SAME_RATE = 0.02  # spectra whose bands end further apart than this were logged at other rates: the
 # rotors' aliases fall elsewhere, so they are not compared
+# Below this Nyquist frequency (a stream under 160 Hz) a multirotor's rotor lines (50-200 Hz) reach the
+# log only as aliases, which a change of rotor speed of a few percent moves across the whole band: the
+# flight is compared with the baseline's strongest power anywhere in the band, not near each frequency.
+ALIASED_BELOW_HZ = 80.0
 TINY = 1e-12  # (m/s^2)^2/Hz: the least background a ratio is taken against
 
 
@@ -138,6 +142,8 @@ def strongest_line(flight: Spectrum, baseline: Spectrum) -> Line | None:
     lo = np.searchsorted(freq, freq * (1 - LINE_TOLERANCE) - flight.step_hz, side="left")
     hi = np.searchsorted(freq, freq * (1 + LINE_TOLERANCE) + flight.step_hz, side="right")
     spans = list(zip(lo.tolist(), hi.tolist(), strict=True))
+    if flight.top_hz < ALIASED_BELOW_HZ:  # a rotor's line is an alias: it moves anywhere in the band
+        spans = [(int(np.flatnonzero(band)[0]), freq.size)] * freq.size
     nearby = np.array([[row[a:b].max() for a, b in spans] for row in ref])
     floor = np.maximum(np.median(ref[:, band], axis=1, keepdims=True), TINY)
     level, base = np.sqrt(mine[:, band] + floor), np.sqrt(nearby[:, band] + floor)

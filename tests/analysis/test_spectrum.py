@@ -180,3 +180,18 @@ def test_averaged_bins_are_labelled_at_their_centres() -> None:
     factor = round(spec.step_hz / (4000.0 / 8000))
     assert factor > 1 and spec.first_hz == pytest.approx((factor - 1) / 2 * 0.5)
     assert spec.freq_hz[int(np.argmax(spec.power[0]))] == pytest.approx(300.0, abs=spec.step_hz / 2)
+
+
+def test_in_a_slow_stream_an_alias_that_moved_across_the_band_is_matched() -> None:
+    base = _spec(_segments({"x": (7.0, 0.5)}, rate=25.0, seed=16))
+    moved = _spec(_segments({"x": (11.0, 0.5)}, rate=25.0, seed=17))  # the rotor a few % faster
+    line = strongest_line(moved, base)
+    assert line is not None and line.ratio < LINE_DAMAGE_RATIO
+    grown = _spec(_segments({"x": (11.0, 1.5)}, rate=25.0, seed=18))  # three times the amplitude
+    line = strongest_line(grown, base)
+    assert line is not None and line.ratio > LINE_DAMAGE_RATIO
+    # a rotor line itself (a 400 Hz stream) moving that far is a new line: not the baseline's
+    fast_base = _spec(_segments({"x": (60.0, 0.5)}, seed=19))
+    fast_moved = _spec(_segments({"x": (95.0, 0.5)}, seed=20))
+    line = strongest_line(fast_moved, fast_base)
+    assert line is not None and line.ratio > LINE_DAMAGE_RATIO
