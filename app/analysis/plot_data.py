@@ -11,8 +11,8 @@ import numpy as np
 import numpy.typing as npt
 
 from app.analysis.features import FlightFeatures
-from app.analysis.segments import AXES, Segments, contiguous_runs, segment_length
-from app.analysis.spectrum import spectrum as engine_spectrum
+from app.analysis.segments import AXES, contiguous_runs, segment_length
+from app.analysis.spectrum import Spectrum
 from app.logs.model import AccelStream, FlightLog, Series
 
 F64 = npt.NDArray[np.float64]
@@ -55,20 +55,16 @@ def _series(t: F64, values: F64, decimals: int) -> dict[str, Any]:
     return out
 
 
-def spectrum(segments: Segments) -> tuple[F64, F64, int] | None:
-    """The engine's spectrum of the segments (the one the vibration-line signal compares), merged into at
-    most ``MAX_BINS`` bins: frequencies (Hz), power density per axis ((m/s^2)^2/Hz, shape (3, bins)) and
-    the number of segments averaged."""
-    spec = engine_spectrum(segments)
-    if spec is None:
-        return None
+def spectrum(spec: Spectrum) -> tuple[F64, F64]:
+    """The spectrum the features keep (the one the vibration-line signal compares), merged into at most
+    ``MAX_BINS`` bins: frequencies (Hz) and power density per axis ((m/s^2)^2/Hz, shape (3, bins))."""
     freqs, power = spec.freq_hz, spec.array()
     merge = int(np.ceil(freqs.size / MAX_BINS))
     if merge > 1:
         usable = freqs.size // merge * merge
         freqs = freqs[:usable].reshape(-1, merge).mean(axis=1)
         power = power[:, :usable].reshape(len(AXES), -1, merge).mean(axis=2)
-    return freqs, power, spec.segments
+    return freqs, power
 
 
 def spectrogram(stream: AccelStream) -> dict[str, Any] | None:
@@ -143,12 +139,12 @@ def plot_data(log: FlightLog, features: FlightFeatures) -> dict[str, Any]:
                            "spectrum": None, "vibe": None, "motors": None, "altitude": None,
                            "spectrogram": spectrogram(used) if used is not None and len(used) > 1 else None}
     segments = features.segments
-    spec = spectrum(segments) if segments is not None else None
-    if segments is not None and spec is not None:
-        freqs, power, averaged = spec
+    kept = features.rotors.spectrum if features.rotors is not None else None
+    if segments is not None and kept is not None:
+        freqs, power = spectrum(kept)
         # in dB re 1 (m/s^2)^2/Hz: a line stands out of the floor whatever its size
         out["spectrum"] = {"name": f"{segments.source}[{segments.instance}]", "rate_hz": segments.rate_hz,
-                           "segments": averaged, "f": _rounded(freqs, 3),
+                           "segments": kept.segments, "f": _rounded(freqs, 3),
                            **{axis: _rounded(10 * np.log10(np.maximum(power[k], 1e-12)), 1)
                               for k, axis in enumerate(AXES)}}
     if log.vibration:

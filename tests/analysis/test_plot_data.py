@@ -19,6 +19,7 @@ from app.analysis.plot_data import (
     spectrum,
 )
 from app.analysis.segments import Segments
+from app.analysis.spectrum import spectrum as engine_spectrum
 from app.logs import read_log
 from app.logs.model import AccelStream
 from tests.conftest import realdata_path
@@ -41,10 +42,9 @@ def test_the_spectrum_puts_a_line_at_its_frequency() -> None:
     signal = 0.5 * np.sin(2 * np.pi * 96.0 * t) + np.random.default_rng(1).normal(0, 0.05, t.size)
     noise = np.random.default_rng(2).normal(0, 0.05, (3, 40, 800))
     segments = Segments("IMU", 0, rate, {"x": signal.reshape(40, 800), "y": noise[1], "z": noise[2]})
-    spec = spectrum(segments)
-    assert spec is not None
-    freqs, density, averaged = spec
-    assert averaged == 40
+    kept = engine_spectrum(segments)
+    assert kept is not None and kept.segments == 40
+    freqs, density = spectrum(kept)
     assert freqs.size <= MAX_BINS and density.shape == (3, freqs.size)
     assert freqs[np.argmax(density[0])] == pytest.approx(96.0, abs=1.0)
     assert density[0].max() > 100 * density[1].max()  # the line is on x alone
