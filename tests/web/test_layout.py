@@ -218,32 +218,20 @@ def test_deleting_a_log_asks_first_and_every_page_names_its_icon(server: Server)
             assert session.get(FlightLog, log_id) is None
 
 
-@pytest.mark.realdata
-def test_a_flight_prints_as_a_report_without_the_controls(server: Server) -> None:
-    baseline_from(server, realdata_path(GOOD))
-    cut = _ingest(server, realdata_path(CUT).read_bytes(), Path(CUT).name)
-    run_jobs(server)
-    server.user("ada", "admin")
-    with _browser() as browser:
-        page = browser.new_page(viewport={"width": 1366, "height": 900})
-        page.add_init_script("window.print = () => { window.printed = (window.printed || 0) + 1; };")
-        _log_in(page, server, "ada")
-        page.goto(f"{server.url}/flights/{cut}")
-        page.wait_for_function(PLOTS_SETTLED)
-        page.click("button[data-print]")
-        assert page.evaluate("window.printed") == 1
-        page.emulate_media(media="print")
-        assert page.is_visible("#advice") and page.is_visible("#plot-spectrum canvas")
-        for control in ("header.top nav", "#delete-log", "button[data-print]"):
-            assert not page.is_visible(control), control
-        pdf = page.pdf(format="A4")
-        assert pdf.startswith(b"%PDF") and len(pdf) > 50_000
-        ARTIFACTS.mkdir(parents=True, exist_ok=True)
-        (ARTIFACTS / "flight-report.pdf").write_bytes(pdf)
+# what each report shows in print, what it leaves out, and how large its PDF is at least
+REPORTS = {
+    "flight": (("#advice", "#plot-spectrum canvas"), ("header.top nav", "#delete-log", "button[data-print]"),
+               50_000),
+    "airframe": (("#history-chart canvas", "table.history", "#baselines table"),
+                 ("header.top nav", "#manage", "#maintenance-form", "#baseline-form", "button[data-print]"),
+                 20_000),
+}
 
 
 @pytest.mark.realdata
-def test_an_airframe_prints_as_a_report_of_its_history(server: Server) -> None:
+@pytest.mark.parametrize("report", list(REPORTS))
+def test_a_flight_and_an_airframe_print_as_reports_without_the_controls(server: Server, report: str) -> None:
+    shown, hidden, least_bytes = REPORTS[report]
     baseline_from(server, realdata_path(GOOD))
     cut = _ingest(server, realdata_path(CUT).read_bytes(), Path(CUT).name)
     run_jobs(server)
@@ -254,17 +242,20 @@ def test_an_airframe_prints_as_a_report_of_its_history(server: Server) -> None:
         page = browser.new_page(viewport={"width": 1366, "height": 900})
         page.add_init_script("window.print = () => { window.printed = (window.printed || 0) + 1; };")
         _log_in(page, server, "ada")
-        page.goto(f"{server.url}/airframes/{airframe}")
-        page.wait_for_selector("#history-chart[data-drawn=true] canvas")
+        if report == "flight":
+            page.goto(f"{server.url}/flights/{cut}")
+            page.wait_for_function(PLOTS_SETTLED)
+        else:
+            page.goto(f"{server.url}/airframes/{airframe}")
+            page.wait_for_selector("#history-chart[data-drawn=true] canvas")
         page.click("button[data-print]")
         assert page.evaluate("window.printed") == 1
         page.emulate_media(media="print")
-        for shown in ("#history-chart canvas", "table.history", "#baselines table"):
-            assert page.is_visible(shown), shown
-        for control in ("header.top nav", "#manage", "#maintenance-form", "#baseline-form",
-                        "button[data-print]"):
+        for selector in shown:
+            assert page.is_visible(selector), selector
+        for control in hidden:
             assert not page.is_visible(control), control
         pdf = page.pdf(format="A4")
-        assert pdf.startswith(b"%PDF") and len(pdf) > 20_000
+        assert pdf.startswith(b"%PDF") and len(pdf) > least_bytes
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
-        (ARTIFACTS / "airframe-report.pdf").write_bytes(pdf)
+        (ARTIFACTS / f"{report}-report.pdf").write_bytes(pdf)
