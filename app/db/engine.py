@@ -50,8 +50,8 @@ def make_engine(url: str) -> Engine:
         event.listen(engine, "connect", _sqlite_pragmas)
         event.listen(engine, "begin", _sqlite_begin)
         return engine
-    # no JIT: it compiles a keyset page's plan for 10-20 ms when the planner's costs are high (a filter
-    # over 100,000 logs), more than the page takes to run (bench/log_list.py)
+    # no JIT: it compiles a keyset page's plan when the planner's costs are high (a filter over 100,000
+    # logs), which takes longer than the page itself runs (bench/log_list.py)
     return create_engine(url, pool_pre_ping=True, connect_args={"options": "-c jit=off"})
 
 
