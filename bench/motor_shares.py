@@ -4,7 +4,10 @@
 
 Every baseline of one or two healthy flights against every other flight: the hottest motor's share
 change against the baseline's shares (app/analysis/rotors.py), and each healthy flight's two halves
-(split where half its steady time has passed) against each other. Prints Markdown.
+(split where half its steady time has passed) against each other. Then the same pairs' yaw part of the
+share change: with ArduCopter's quad X (motors 1, 2 spin CCW, 3, 4 CW) a shift of the centre of gravity
+moves shares in roll and pitch only, so the yaw part, (d1 + d2 - d3 - d4) / 2, is what balance cannot
+explain. Prints Markdown.
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ import itertools
 import os
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from app.analysis.hover import HoverWindow, hover_windows
 from app.analysis.rotors import RotorSummary, combine, motor_count, second_opinion, summarize
@@ -37,6 +42,17 @@ def _cell(flight: RotorSummary, base: RotorSummary, log: FlightLog) -> str:
         return "-"
     rotor = second_opinion(flight, base, motor_count(log)).suspect_rotor
     return f"m{rotor} {signal.value:+.1f}" if rotor else f"{signal.value:+.1f}"
+
+
+# ArduCopter quad X: motors 1 and 2 spin CCW, 3 and 4 CW.
+_YAW = np.array([1.0, 1.0, -1.0, -1.0]) / 2
+
+
+def _yaw_cell(flight: RotorSummary, base: RotorSummary) -> str:
+    if flight.motor_share is None or base.motor_share is None:
+        return "-"
+    change = (np.asarray(flight.motor_share) / np.asarray(base.motor_share) - 1.0) * 100.0
+    return f"{float(change @ _YAW):+.1f}"
 
 
 def _halves(windows: list[HoverWindow]) -> tuple[list[HoverWindow], list[HoverWindow]]:
@@ -73,6 +89,19 @@ def main() -> None:
     for name in HEALTHY:
         first, second = (_summary(logs[name], w) for w in _halves(hover_windows(logs[name])))
         print(f"| {name} | {_cell(second, first, logs[name])} | {_cell(first, second, logs[name])} |")
+    print("\nYaw part of the share change (%), the same pairs.\n")
+    print("| baseline | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(names))
+    for size in (1, 2):
+        for chosen in itertools.combinations(HEALTHY, size):
+            base = combine([summaries[n] for n in chosen])
+            cells = ["·" if n in chosen else _yaw_cell(summaries[n], base) for n in names]
+            print(f"| {' + '.join(chosen)} | " + " | ".join(cells) + " |")
+    print("\n| flight | halves: second against first |")
+    print("|---|---|")
+    for name in names:
+        first, second = (_summary(logs[name], w) for w in _halves(hover_windows(logs[name])))
+        print(f"| {name} | {_yaw_cell(second, first)} |")
 
 
 if __name__ == "__main__":
