@@ -100,6 +100,9 @@ class Airframe(Base):
     firmware: Mapped[str | None] = mapped_column(String(128))
     notes: Mapped[str] = mapped_column(Text, default="")
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # its logs, kept by the database's triggers (revision f8b0c2d4e6a7): read it with a column select,
+    # a loaded object's copy does not follow later writes
+    flights: Mapped[int] = mapped_column(Integer, server_default=text("0"))
 
     logs: Mapped[list[FlightLog]] = relationship(back_populates="airframe")
     baselines: Mapped[list[Baseline]] = relationship(back_populates="airframe")
@@ -123,6 +126,9 @@ class FlightLog(Base):
     duration_s: Mapped[float | None] = mapped_column(Float)
     airframe_name_given: Mapped[str | None] = mapped_column(String(128))
     airframe_id: Mapped[int | None] = mapped_column(ForeignKey("airframes.id", ondelete="SET NULL"))
+    # its newest analysis, kept by the database's triggers as flights is
+    latest_analysis_id: Mapped[int | None] = mapped_column(Integer)
+    latest_verdict: Mapped[str | None] = mapped_column(String(16))
 
     airframe: Mapped[Airframe | None] = relationship(back_populates="logs")
     jobs: Mapped[list[Job]] = relationship(back_populates="log", cascade="all, delete-orphan")

@@ -25,6 +25,7 @@ from app.web.gate import upload_gate
 from app.web.limits import BodyLimit
 from app.web.login_limits import LoginLimits
 from app.web.render import docs_headers
+from app.web.trend import trend_markup
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES_DIR = ROOT / "templates"
@@ -80,6 +81,7 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     app.state.session_factory = session_factory(engine)
     templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
     templates.env.globals["static_url"] = static_url
+    templates.env.globals["trend_markup"] = trend_markup
     app.state.templates = templates
     app.state.login_limits = LoginLimits(per_account=settings.login_failures_per_account,
                                          per_address=settings.login_failures_per_address,
