@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import gc
 import getpass
 import logging
 import os
@@ -157,9 +158,17 @@ def _worker(args: argparse.Namespace) -> int:
     if args.parent is not None:
         _stop_with_parent(args.parent, stop)
     grace_s = GRACE_S if args.grace is None else args.grace
+    _freeze_heap()
     run_worker(settings, stop=stop, max_jobs=args.max_jobs, idle_exit=args.exit_when_idle, grace_s=grace_s,
                factory=session_factory(engine))
     return 0
+
+
+def _freeze_heap() -> None:
+    """Keep what start-up built (modules, the app, its templates) out of every later garbage collection:
+    a full collection walks it all, about 100 ms here, and a page rendered meanwhile waited for it."""
+    gc.collect()
+    gc.freeze()
 
 
 def _read_password(from_stdin: bool) -> str:
@@ -293,6 +302,7 @@ def _serve(args: argparse.Namespace) -> int:
                             limit_concurrency=settings.max_connections)
     # uvicorn shuts down on SIGTERM, then raises it again: this makes that an exit that stops the workers
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    _freeze_heap()
     try:
         uvicorn.Server(config).run()
     except KeyboardInterrupt:
