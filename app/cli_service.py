@@ -158,6 +158,8 @@ def _worker(args: argparse.Namespace) -> int:
     if args.parent is not None:
         _stop_with_parent(args.parent, stop)
     grace_s = GRACE_S if args.grace is None else args.grace
+    if settings.worker_nice:
+        os.nice(settings.worker_nice)
     _freeze_heap()
     run_worker(settings, stop=stop, max_jobs=args.max_jobs, idle_exit=args.exit_when_idle, grace_s=grace_s,
                factory=session_factory(engine))

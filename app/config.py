@@ -44,6 +44,9 @@ class Settings(BaseSettings):
     job_retry_base_s: float = Field(default=5.0, ge=0)
     # only the fallback: a new job wakes idle workers at once (app.services.wakeup)
     worker_poll_s: float = Field(default=5.0, gt=0)
+    # a worker's CPU priority below the web server's (os.nice): on a shared machine pages stay quick while
+    # analyses wait; 0 keeps the priority it was started with
+    worker_nice: int = Field(default=10, ge=0, le=19)
     # webhook deliveries (app.services.webhooks): tries, the first pause (doubling), and the answer's wait
     webhook_max_attempts: int = Field(default=6, ge=1)
     webhook_retry_base_s: float = Field(default=10.0, ge=0)

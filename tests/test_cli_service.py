@@ -235,6 +235,23 @@ def test_serve_starts_a_worker_again_when_one_dies(data_dir: Path) -> None:
         f"worker 1 (pid {victim}) exited with -9; starting another" in err
 
 
+def test_workers_run_below_the_web_servers_cpu_priority(data_dir: Path) -> None:
+    port = free_port()
+    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "1"]
+    serve = subprocess.Popen(command, env=serve_env(data_dir), stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    try:
+        wait_for(lambda: healthy(f"http://127.0.0.1:{port}/healthz") and len(_children(serve.pid)) == 1,
+                 timeout_s=60)
+        base = os.getpriority(os.PRIO_PROCESS, serve.pid)
+        (worker,) = _children(serve.pid)
+        wait_for(lambda: os.getpriority(os.PRIO_PROCESS, worker) == min(19, base + 10), timeout_s=30)
+    finally:
+        serve.send_signal(signal.SIGTERM)
+        serve.wait(timeout=60)
+    assert base == os.getpriority(os.PRIO_PROCESS, os.getpid())  # serve itself kept the priority it got
+
+
 def _alive(pid: int) -> bool:
     """Whether ``pid`` still runs (a zombie waiting for its reaper does not)."""
     try:
