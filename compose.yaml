@@ -65,6 +65,7 @@ services:
       <<: *propwatch-env
       PROPWATCH_SECRET_KEY: ${PROPWATCH_SECRET_KEY:?set PROPWATCH_SECRET_KEY (32+ random characters)}
       PROPWATCH_FORWARDED_ALLOW_IPS: "*"
+      PROPWATCH_WEB_PROCESSES: ${PROPWATCH_WEB_PROCESSES:-2}  # one per core the web server gets
     ports:
       - "127.0.0.1:8000:8000"
     depends_on:

@@ -269,6 +269,7 @@ def _serve(args: argparse.Namespace) -> int:
     from app.services.demo import seed_demo
     from app.storage import sweep_tmp
     from app.store import open_store
+    from app.web import processes as web_processes
     from app.web.app import create_app
     from app.web.protocol import bounded_headers
 
@@ -298,15 +299,21 @@ def _serve(args: argparse.Namespace) -> int:
     workers = [_start_worker(settings) for _ in range(args.workers)]
     stop = threading.Event()
     threading.Thread(target=_supervise, args=(workers, settings, stop), daemon=True).start()
-    config = uvicorn.Config(create_app(settings, engine), host=args.host, port=args.port, log_level="info",
-                            proxy_headers=True, forwarded_allow_ips=settings.forwarded_allow_ips,
-                            http=bounded_headers(settings.header_timeout_s),
-                            limit_concurrency=settings.max_connections)
+    processes = args.web_processes or settings.web_processes
     # uvicorn shuts down on SIGTERM, then raises it again: this makes that an exit that stops the workers
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    _freeze_heap()
     try:
-        uvicorn.Server(config).run()
+        if processes > 1:
+            engine.dispose()  # each web process opens its own
+            web_processes.run(settings, host=args.host, port=args.port, count=processes)
+        else:
+            config = uvicorn.Config(create_app(settings, engine), host=args.host, port=args.port,
+                                    log_level="info", proxy_headers=True,
+                                    forwarded_allow_ips=settings.forwarded_allow_ips,
+                                    http=bounded_headers(settings.header_timeout_s),
+                                    limit_concurrency=settings.max_connections)
+            _freeze_heap()
+            uvicorn.Server(config).run()
     except KeyboardInterrupt:
         pass
     finally:
@@ -366,6 +373,9 @@ def add_service_commands(commands: argparse._SubParsersAction[argparse.ArgumentP
     serve.add_argument("--port", type=_count(1), default=8000, help="port to listen on (8000)")
     serve.add_argument("--workers", type=_count(0), default=1, metavar="N",
                        help="worker processes to start (1; 0 when workers run elsewhere)")
+    serve.add_argument("--web-processes", type=_count(1), default=None, metavar="N",
+                       help="web server processes on the port (PROPWATCH_WEB_PROCESSES, 1): one per core "
+                       "serves more at once")
     serve.add_argument("--demo", action="store_true", help="seed the demo fleet when the database is empty")
     serve.set_defaults(run=_serve)
 

@@ -61,6 +61,8 @@ class Settings(BaseSettings):
     header_timeout_s: float = Field(default=10.0, gt=0)
     body_idle_timeout_s: float = Field(default=30.0, gt=0)
     max_connections: int = Field(default=500, ge=1)
+    # web processes serve runs (app.web.processes); each takes its share of the login limits and connections
+    web_processes: int = Field(default=1, ge=1)
     tmp_sweep_s: float = Field(default=600.0, gt=0)  # how often serve clears tmp/ of what died processes left
     secure_cookies: bool = False  # session cookies always Secure; else only on requests that came by HTTPS
     forwarded_allow_ips: str = "127.0.0.1"  # proxies whose X-Forwarded-Proto/-For uvicorn trusts ("*": any)

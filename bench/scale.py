@@ -2,6 +2,7 @@
 readers, against `propwatch serve --workers 2` in a subprocess.
 
     python bench/scale.py [--flights 100000] [--airframes 200] [--seconds 120] [--database-url URL]
+                          [--web-processes 1]
 
 The database (a new SQLite file, or the empty database at URL) is migrated and seeded through the
 models' tables: FLIGHTS logs over AIRFRAMES airframes, each with an analysis (three axes) and a done job;
@@ -122,6 +123,7 @@ def main() -> None:
     parser.add_argument("--quiet-requests", type=int, default=40)
     parser.add_argument("--database-url", help="an empty database (default: a new SQLite file)")
     parser.add_argument("--port", type=int, default=8767)
+    parser.add_argument("--web-processes", type=int, default=1, help="serve --web-processes (1)")
     args = parser.parse_args()
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
     with tempfile.TemporaryDirectory() as tmp:
@@ -145,7 +147,8 @@ def main() -> None:
         for n in range(args.uploaders):
             pool.append(Path(tmp, f"pool{n}.bin"))
             simulate_flight(pool[-1], FlightOptions(duration_s=50.0, seed=100 + n))
-        serve = subprocess.Popen([*cli, "serve", "--port", str(args.port), "--workers", "2"], env=env,
+        serve = subprocess.Popen([*cli, "serve", "--port", str(args.port), "--workers", "2",
+                                  "--web-processes", str(args.web_processes)], env=env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         url = f"http://127.0.0.1:{args.port}"
         endpoints = Endpoints(frame_ids, log_ids)
@@ -160,7 +163,8 @@ def main() -> None:
             serve.wait(timeout=60)
     kind = "PostgreSQL" if db_url.startswith("postgresql") else "SQLite"
     print(f"{args.flights:,} flights over {args.airframes} airframes on {kind}, seeded in {seeded_s:.0f} s; "
-          "`serve --workers 2` on this machine's 2 cores, the clients on the same machine.\n")
+          f"`serve --workers 2 --web-processes {args.web_processes}` on this machine's 2 cores, the clients "
+          "on the same machine.\n")
     print(f"One request at a time, {args.quiet_requests} of each:\n")
     print("| request | n | errors | median ms | p95 ms | max ms |\n|---|---:|---:|---:|---:|---:|")
     for name in endpoints.names:

@@ -11,6 +11,10 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
 SQLITE_BUSY_TIMEOUT_MS = 10_000
+# reads map the file instead of copying pages into each connection's cache, which SQLite empties whenever
+# another connection commits: under uploads and workers' writes that made every page read again
+# (bench/scale.py, load phase)
+SQLITE_MMAP_BYTES = 256 * 1024 * 1024
 IMMEDIATE = "propwatch_sqlite_immediate"  # execution option: this transaction will write
 
 
@@ -23,6 +27,7 @@ def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
     cursor.execute(f"PRAGMA busy_timeout={SQLITE_BUSY_TIMEOUT_MS}")
     cursor.execute("PRAGMA foreign_keys=ON")
     cursor.execute("PRAGMA synchronous=NORMAL")  # safe with WAL; a power cut loses at most the last commit
+    cursor.execute(f"PRAGMA mmap_size={SQLITE_MMAP_BYTES}")
     cursor.close()
 
 
@@ -42,7 +47,8 @@ def begin_write(session: Session) -> None:
 
 
 def make_engine(url: str) -> Engine:
-    """An engine for ``url``; SQLite gets WAL, a busy timeout and foreign keys on every connection,
+    """An engine for ``url``; SQLite gets WAL, a busy timeout, foreign keys and mapped reads on every
+    connection,
     PostgreSQL no JIT."""
     parsed = make_url(url)
     if parsed.get_backend_name() == "sqlite":

@@ -83,8 +83,10 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     templates.env.globals["static_url"] = static_url
     templates.env.globals["trend_markup"] = trend_markup
     app.state.templates = templates
-    app.state.login_limits = LoginLimits(per_account=settings.login_failures_per_account,
-                                         per_address=settings.login_failures_per_address,
+    # each of several web processes counts the failures it sees: its share of the limits keeps the sum
+    share = settings.web_processes
+    app.state.login_limits = LoginLimits(per_account=-(-settings.login_failures_per_account // share),
+                                         per_address=-(-settings.login_failures_per_address // share),
                                          window_s=settings.login_window_s)
     # a body over its limit, or an upload from a caller who may not upload, is refused before routing
     # or form parsing read it; the sessions around it read no body, and give the gate the session

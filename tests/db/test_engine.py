@@ -9,18 +9,19 @@ import pytest
 from sqlalchemy import text
 from sqlalchemy.exc import IntegrityError
 
-from app.db.engine import SQLITE_BUSY_TIMEOUT_MS, begin_write, make_engine, session_factory
+from app.db.engine import SQLITE_BUSY_TIMEOUT_MS, SQLITE_MMAP_BYTES, begin_write, make_engine, session_factory
 from app.db.migrate import upgrade
 from app.db.models import Airframe, FlightLog
 
 
-def test_every_sqlite_connection_has_wal_a_busy_timeout_and_foreign_keys(tmp_path: Path) -> None:
+def test_every_sqlite_connection_has_wal_a_busy_timeout_foreign_keys_and_mapped_reads(tmp_path: Path) -> None:
     engine = make_engine(f"sqlite:///{tmp_path / 'p.db'}")
     for _ in range(2):  # a new connection each time, not only the first
         with engine.connect() as conn:
             assert conn.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
             assert conn.exec_driver_sql("PRAGMA busy_timeout").scalar() == SQLITE_BUSY_TIMEOUT_MS
             assert conn.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
+            assert conn.exec_driver_sql("PRAGMA mmap_size").scalar() == SQLITE_MMAP_BYTES
         engine.dispose()
 
 
