@@ -80,6 +80,8 @@ def create_app(settings: Settings, engine: Engine | None = None) -> FastAPI:
     app.state.engine = engine
     app.state.session_factory = session_factory(engine)
     templates = Jinja2Templates(directory=str(TEMPLATES_DIR))
+    # the templates ship with the release: no stat of every file on every render to see whether it changed
+    templates.env.auto_reload = False
     templates.env.globals["static_url"] = static_url
     templates.env.globals["trend_markup"] = trend_markup
     app.state.templates = templates
