@@ -9,7 +9,8 @@ models' tables: FLIGHTS logs over AIRFRAMES airframes, each with an analysis (th
 their files are not written (no page reads them). Then, one request at a time, each read endpoint is
 timed; then UPLOADERS threads upload a log every UPLOAD_EVERY s each (simulated 50 s flights at
 400 Hz, 3.5 MB, made distinct by a few trailing bytes the reader skips) to an airframe with a baseline,
-while READERS threads each read a random endpoint every THINK s, for SECONDS. Prints Markdown.
+while READERS threads each read a random endpoint every THINK s, for SECONDS; with the CPU the web
+server, the workers and the clients used meanwhile. Prints Markdown.
 """
 
 from __future__ import annotations
@@ -156,8 +157,12 @@ def main() -> None:
             wait_healthy(url)
             quiet = _quiet(url, viewer, endpoints, args.quiet_requests)
             base_airframe = _baseline(url, maintainer, tmp)
+            cpu_before = _cpu_by_role(serve.pid)
+            started = time.monotonic()
             load, uploads, analysed = _load(url, viewer, maintainer, endpoints, pool, base_airframe, args,
                                             db_url)
+            cpu = {role: (s - cpu_before.get(role, 0.0)) / (time.monotonic() - started)
+                   for role, s in _cpu_by_role(serve.pid).items()}
         finally:
             serve.terminate()
             serve.wait(timeout=60)
@@ -179,6 +184,27 @@ def main() -> None:
         print(_row(name, [ms for ms, ok in load[name] if ok], sum(1 for _, ok in load[name] if not ok)))
     print(_row("every read", every, errors))
     print(_row("POST /api/v1/logs", [ms for ms, ok in uploads if ok], sum(1 for _, ok in uploads if not ok)))
+    print("\nCPU used during the load phase, in cores (CPU seconds per second): " +
+          ", ".join(f"{role} {cores:.2f}" for role, cores in cpu.items()))
+
+
+def _cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _cpu_by_role(serve_pid: int) -> dict[str, float]:
+    """CPU seconds so far of the web server (serve and the web processes it started), the workers and
+    this process (the clients)."""
+    out = {"web server": _cpu_s(serve_pid), "workers": 0.0, "clients": _cpu_s(os.getpid())}
+    for task in Path(f"/proc/{serve_pid}/task").iterdir():
+        for child in (task / "children").read_text().split():
+            try:
+                role = "workers" if b"worker" in Path(f"/proc/{child}/cmdline").read_bytes() else "web server"
+                out[role] += _cpu_s(int(child))
+            except FileNotFoundError:
+                continue  # exited meanwhile
+    return out
 
 
 def _quiet(url: str, token: str, endpoints: Endpoints, count: int) -> dict[str, list[tuple[float, bool]]]:
