@@ -1,8 +1,8 @@
-"""Upload -> verdict latency over HTTP: `propwatch serve` with one worker in subprocesses (SQLite),
-one airframe with a baseline, then logs uploaded one at a time, each timed from the POST until its
-GET answers `done`.
+"""Upload -> verdict latency over HTTP: `propwatch serve` with one worker in subprocesses (SQLite, or
+the empty PostgreSQL database at URL), one airframe with a baseline, then logs uploaded one at a time,
+each timed from the POST until its GET answers `done`.
 
-    python bench/upload_latency.py [--uploads N] [--duration S] [--port 8766]
+    python bench/upload_latency.py [--uploads N] [--duration S] [--port 8766] [--database-url URL]
 
 The logs are simulated 400 Hz flights of S seconds (72 s: about 5 MB), each distinct. The GET is
 polled every 10 ms, so a latency is known to 10 ms. Prints Markdown.
@@ -48,12 +48,15 @@ def main() -> None:
     parser.add_argument("--uploads", type=int, default=15)
     parser.add_argument("--duration", type=float, default=72.0)
     parser.add_argument("--port", type=int, default=8766)
+    parser.add_argument("--database-url", help="an empty database (default: SQLite in the data dir)")
     args = parser.parse_args()
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
     url = f"http://127.0.0.1:{args.port}"
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if not k.startswith("PROPWATCH_")}
         env |= {"PROPWATCH_DATA_DIR": str(Path(tmp) / "data"), "PROPWATCH_SECRET_KEY": "b" * 40}
+        if args.database_url:
+            env["PROPWATCH_DATABASE_URL"] = args.database_url
         cli = [sys.executable, "-m", "app.cli"]
         subprocess.run([*cli, "migrate"], env=env, check=True, capture_output=True)
         token = subprocess.run([*cli, "token", "create", "bench", "--role", "maintainer"], env=env,
@@ -88,8 +91,9 @@ def main() -> None:
             serve.wait(timeout=30)
         size = statistics.median(p.stat().st_size for p in flights)
     ms = sorted(s * 1000 for s in seconds)
+    kind = "PostgreSQL" if args.database_url else "SQLite"
     print(f"{len(ms)} uploads of {size / 1e6:.1f} MB logs (400 Hz, {args.duration:.0f} s), one worker, "
-          f"SQLite; verdicts: {', '.join(sorted({str(v) for v in verdicts}))}\n")
+          f"{kind}; verdicts: {', '.join(sorted({str(v) for v in verdicts}))}\n")
     print("| upload -> done | median ms | p90 ms | max ms |\n|---|---:|---:|---:|")
     p90 = ms[min(len(ms) - 1, int(0.9 * len(ms)))]
     print(f"| one log at a time | {statistics.median(ms):.0f} | {p90:.0f} | {ms[-1]:.0f} |")

@@ -93,7 +93,9 @@ def extract(log: FlightLog, cut: Cut, source: str | None = None,
 
 
 def to_bytes(features: FlightFeatures) -> bytes:
-    """A compressed .npz: the segments as the log held them (float32: nothing is lost), the rest JSON."""
+    """An .npz: the segments as the log held them (float32: nothing is lost), the rest JSON. Not
+    compressed: accelerometer noise shrinks by about a tenth, for 0.3 s of a worker per 100 MB log and a
+    slower load at every re-score (bench/features_store.py)."""
     meta: dict[str, Any] = {
         "format": FORMAT, "engine": ENGINE_VERSION, "file": features.file, "cut": asdict(features.cut),
         "report": {"windows": [asdict(w) for w in features.report.windows],
@@ -111,7 +113,7 @@ def to_bytes(features: FlightFeatures) -> bytes:
     arrays: dict[str, Any] = {} if features.segments is None else {
         axis: features.segments.axes[axis].astype(np.float32) for axis in AXES}
     out = io.BytesIO()
-    np.savez_compressed(out, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8), **arrays)
+    np.savez(out, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8), **arrays)
     return out.getvalue()
 
 
