@@ -13,29 +13,17 @@ from __future__ import annotations
 import argparse
 import io
 import os
-import statistics
 import sys
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
+from timing import median_ms
 
 from app.analysis.features import from_bytes, to_bytes
 from app.analysis.pipeline import build_baseline, features_for
 from app.logs import read_log
 from app.sim.simulator import FlightOptions, simulate_flight
-
-
-def _median_ms(fn: Callable[[], Any], runs: int) -> tuple[float, Any]:
-    times, out = [], None
-    for _ in range(runs):
-        started = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times) * 1000, out
 
 
 def _compressed(data: bytes) -> bytes:
@@ -62,10 +50,10 @@ def main() -> None:
             simulate_flight(path, FlightOptions(duration_s=minutes * 60.0, seed=1))
             features = features_for(read_log(path), baseline)
             log_mb = path.stat().st_size / 1e6
-            write, plain = _median_ms(lambda f=features: to_bytes(f), args.runs)
-            deflate, zipped = _median_ms(lambda p=plain: _compressed(p), args.runs)
+            write, plain = median_ms(lambda f=features: to_bytes(f), args.runs)
+            deflate, zipped = median_ms(lambda p=plain: _compressed(p), args.runs)
             for label, data, ms in (("as they are", plain, write), ("zlib", zipped, write + deflate)):
-                read, _ = _median_ms(lambda d=data: from_bytes(d), args.runs)
+                read, _ = median_ms(lambda d=data: from_bytes(d), args.runs)
                 print(f"| {log_mb:.1f} | {label} | {len(data) / 1e6:.2f} | {ms:.0f} | {read:.1f} |")
 
 

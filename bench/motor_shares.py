@@ -16,6 +16,7 @@ import argparse
 import itertools
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +68,18 @@ def _halves(windows: list[HoverWindow]) -> tuple[list[HoverWindow], list[HoverWi
     return first, second
 
 
+def _pairs(summaries: dict[str, RotorSummary], cell: Callable[[str, RotorSummary], str]) -> None:
+    """A table: every baseline of one or two healthy flights against every flight not in it."""
+    names = list(summaries)
+    print("| baseline | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(names))
+    for size in (1, 2):
+        for chosen in itertools.combinations(HEALTHY, size):
+            base = combine([summaries[n] for n in chosen])
+            cells = ["·" if n in chosen else cell(n, base) for n in names]
+            print(f"| {' + '.join(chosen)} | " + " | ".join(cells) + " |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--realdata", type=Path, default=REALDATA)
@@ -76,13 +89,7 @@ def main() -> None:
     summaries = {n: _summary(log, hover_windows(log)) for n, log in logs.items()}
     names = list(logs)
     print("Hottest motor and its share change (%) against the baseline's shares.\n")
-    print("| baseline | " + " | ".join(names) + " |")
-    print("|---|" + "---|" * len(names))
-    for size in (1, 2):
-        for chosen in itertools.combinations(HEALTHY, size):
-            base = combine([summaries[n] for n in chosen])
-            cells = ["·" if n in chosen else _cell(summaries[n], base, logs[n]) for n in names]
-            print(f"| {' + '.join(chosen)} | " + " | ".join(cells) + " |")
+    _pairs(summaries, lambda n, base: _cell(summaries[n], base, logs[n]))
     print("\nHalves of each healthy flight, each against the other.\n")
     print("| flight | second against first | first against second |")
     print("|---|---|---|")
@@ -90,13 +97,7 @@ def main() -> None:
         first, second = (_summary(logs[name], w) for w in _halves(hover_windows(logs[name])))
         print(f"| {name} | {_cell(second, first, logs[name])} | {_cell(first, second, logs[name])} |")
     print("\nYaw part of the share change (%), the same pairs.\n")
-    print("| baseline | " + " | ".join(names) + " |")
-    print("|---|" + "---|" * len(names))
-    for size in (1, 2):
-        for chosen in itertools.combinations(HEALTHY, size):
-            base = combine([summaries[n] for n in chosen])
-            cells = ["·" if n in chosen else _yaw_cell(summaries[n], base) for n in names]
-            print(f"| {' + '.join(chosen)} | " + " | ".join(cells) + " |")
+    _pairs(summaries, lambda n, base: _yaw_cell(summaries[n], base))
     print("\n| flight | halves: second against first |")
     print("|---|---|")
     for name in names:

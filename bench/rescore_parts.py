@@ -11,14 +11,11 @@ of RUNS. Prints Markdown.
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 from sqlalchemy import select
+from timing import median_ms
 
 from app.analysis.pipeline import score_features
 from app.analysis.render import render_axis_png
@@ -31,15 +28,6 @@ from app.services.analyses import _engine_baseline, _images
 from app.services.ingest import ingest_upload
 from app.sim.simulator import FlightOptions, simulate_flight
 from app.worker import run_worker
-
-
-def _median_ms(fn: Callable[[], Any], runs: int) -> tuple[float, Any]:
-    times, out = [], None
-    for _ in range(runs):
-        started = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times) * 1000, out
 
 
 def main() -> None:
@@ -68,15 +56,15 @@ def main() -> None:
             log_id = second.id
         run_worker(settings, idle_exit=True, factory=factory)
         rows = []
-        ms, features = _median_ms(lambda: kept_features.load(settings, log_id), args.runs)
+        ms, features = median_ms(lambda: kept_features.load(settings, log_id), args.runs)
         rows.append(("load the kept features", ms))
-        ms, base = _median_ms(lambda: _engine_baseline(stored), args.runs)
+        ms, base = median_ms(lambda: _engine_baseline(stored), args.runs)
         rows.append(("read the stored baseline", ms))
-        ms, result = _median_ms(lambda: score_features(features, base), args.runs)
+        ms, result = median_ms(lambda: score_features(features, base), args.runs)
         rows.append(("score (three axes in threads, fine snowflakes, second opinion)", ms))
-        ms, _ = _median_ms(lambda: render_axis_png(result, base, "x", caption=False), args.runs)
+        ms, _ = median_ms(lambda: render_axis_png(result, base, "x", caption=False), args.runs)
         rows.append(("draw and encode one picture", ms))
-        ms, _ = _median_ms(lambda: _images(settings, log_id, result, base), args.runs)
+        ms, _ = median_ms(lambda: _images(settings, log_id, result, base), args.runs)
         rows.append(("the three pictures, drawn and stored", ms))
         engine.dispose()
     print(f"One re-scoring job's parts, a {args.duration:.0f} s flight at 400 Hz; medians of {args.runs}.\n")
