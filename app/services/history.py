@@ -12,7 +12,7 @@ from typing import Any
 from sqlalchemy import and_, func, or_, select
 from sqlalchemy.orm import Session, selectinload
 
-from app.db.models import Airframe, Analysis, ApiToken, Baseline, FlightLog, Job, User
+from app.db.models import Airframe, Analysis, ApiToken, AxisResult, Baseline, FlightLog, Job, User
 from app.errors import InputError, NotFoundError
 from app.services import airframes
 from app.services.fleet_summary import fleet_rows
@@ -38,10 +38,15 @@ class FlightEntry:
     def verdict(self) -> str:
         return self.analysis.verdict if self.analysis is not None else "unknown"
 
-    def similarity(self, axis: str) -> float | None:
+    def axis(self, axis: str) -> AxisResult | None:
+        """The latest analysis' result on ``axis`` (x, y or z), if it has one."""
         if self.analysis is None:
             return None
-        return next((a.similarity for a in self.analysis.axes if a.axis == axis), None)
+        return next((a for a in self.analysis.axes if a.axis == axis), None)
+
+    def similarity(self, axis: str) -> float | None:
+        found = self.axis(axis)
+        return None if found is None else found.similarity
 
 
 @dataclass(frozen=True)
