@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import gc
 import getpass
 import logging
 import os
@@ -22,6 +21,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from app.errors import InputError, PropwatchError
+from app.runtime import freeze_heap
 
 if TYPE_CHECKING:
     from pydantic import ValidationError
@@ -160,17 +160,10 @@ def _worker(args: argparse.Namespace) -> int:
     grace_s = GRACE_S if args.grace is None else args.grace
     if settings.worker_nice:
         os.nice(settings.worker_nice)
-    _freeze_heap()
+    freeze_heap()
     run_worker(settings, stop=stop, max_jobs=args.max_jobs, idle_exit=args.exit_when_idle, grace_s=grace_s,
                factory=session_factory(engine))
     return 0
-
-
-def _freeze_heap() -> None:
-    """Keep what start-up built (modules, the app, its templates) out of every later garbage collection:
-    a full collection walks it all, about 100 ms here, and a page rendered meanwhile waited for it."""
-    gc.collect()
-    gc.freeze()
 
 
 def _read_password(from_stdin: bool) -> str:
@@ -312,7 +305,7 @@ def _serve(args: argparse.Namespace) -> int:
                                     forwarded_allow_ips=settings.forwarded_allow_ips,
                                     http=bounded_headers(settings.header_timeout_s),
                                     limit_concurrency=settings.max_connections)
-            _freeze_heap()
+            freeze_heap()
             uvicorn.Server(config).run()
     except KeyboardInterrupt:
         pass

@@ -9,32 +9,27 @@ Login failures are counted per process (app.web.login_limits), so each allows it
 
 from __future__ import annotations
 
-import gc
 import os
 import secrets
 
 from fastapi import FastAPI
 
 from app.config import Settings
-from app.web.protocol import BoundedHeaders
+from app.runtime import freeze_heap
+from app.web.protocol import bounded_headers
 
 APP = "app.web.processes:create"
 
 
-class Headers(BoundedHeaders):
-    """The protocol each process runs, by import path (the supervisor hands its children only what
-    pickles); ``create`` sets its header timeout from the settings."""
-
-
 def create() -> FastAPI:
-    """The app of one web process (uvicorn calls this in each)."""
+    """The app of one web process (uvicorn calls this in each; the supervisor hands its children only
+    what pickles, so the protocol goes by import path and gets its timeout here)."""
     from app.web.app import create_app
 
     settings = Settings()
-    Headers.header_timeout_s = settings.header_timeout_s
+    bounded_headers(settings.header_timeout_s)
     app = create_app(settings)
-    gc.collect()
-    gc.freeze()  # as serve does: what start-up built stays out of later collections
+    freeze_heap()
     return app
 
 
@@ -50,7 +45,7 @@ def run(settings: Settings, *, host: str, port: int, count: int) -> None:
                    "PROPWATCH_SECRET_KEY": settings.secret_key or secrets.token_urlsafe(32)}
     config = uvicorn.Config(APP, factory=True, workers=count, host=host, port=port, log_level="info",
                             proxy_headers=True, forwarded_allow_ips=settings.forwarded_allow_ips,
-                            http=f"{__name__}:Headers",
+                            http="app.web.protocol:BoundedHeaders",
                             limit_concurrency=max(1, settings.max_connections // count))
     socket = config.bind_socket()
     try:

@@ -51,5 +51,6 @@ class BoundedHeaders(HttpToolsProtocol):
 
 
 def bounded_headers(timeout_s: float) -> type[BoundedHeaders]:
-    """The protocol class with this header timeout."""
-    return type("BoundedHeaders", (BoundedHeaders,), {"header_timeout_s": timeout_s})
+    """The protocol class, with this process's header timeout (one per process: serve's settings)."""
+    BoundedHeaders.header_timeout_s = timeout_s
+    return BoundedHeaders
