@@ -1,4 +1,5 @@
-"""The worker: claims analysis jobs from the database and runs them, one at a time.
+"""The worker: claims jobs from the database (a log to analyse, a baseline to build) and runs them, one
+at a time.
 
 A job runs in a thread of its own while the calling thread renews the job's lease every lease/3 s and
 watches for a stop request. After a stop, the job may finish within a grace period; otherwise it is
@@ -24,7 +25,7 @@ from app.config import Settings
 from app.db.engine import make_engine, session_factory
 from app.db.models import Job
 from app.errors import PropwatchError
-from app.services import analyses, jobs, wakeup, webhooks
+from app.services import analyses, baseline_builds, baselines, jobs, wakeup, webhooks
 
 log = logging.getLogger(__name__)
 GRACE_S = 30.0  # after a stop request, how long the current job may still run before it is released
@@ -58,20 +59,25 @@ def user_error(err: Exception) -> str:
     return f"internal error ({type(err).__name__}); the worker's log has the details"
 
 
-class _Attempt(threading.Thread):
-    """One run of ``analyses.run_job``; its outcome is read by the supervising thread."""
+_RUNS = {jobs.ANALYZE: analyses.run_job, jobs.BUILD_BASELINE: baseline_builds.run_job}
 
-    def __init__(self, factory: sessionmaker[Session], settings: Settings, job_id: int, worker: str) -> None:
+
+class _Attempt(threading.Thread):
+    """One run of the job kind's ``run_job``; its outcome is read by the supervising thread."""
+
+    def __init__(self, factory: sessionmaker[Session], settings: Settings, job_id: int, kind: str,
+                 worker: str) -> None:
         # a daemon: a job released after the grace period must not keep the process alive
         super().__init__(name=f"job-{job_id}", daemon=True)
         self._args = (factory, settings, job_id, worker)
+        self._run = _RUNS[kind]
         self.stored = False
         self.error: Exception | None = None
 
     def run(self) -> None:
         factory, settings, job_id, worker = self._args
         try:
-            self.stored = analyses.run_job(factory=factory, settings=settings, job_id=job_id, worker=worker)
+            self.stored = self._run(factory=factory, settings=settings, job_id=job_id, worker=worker)
         except Exception as err:  # recorded on the job by the supervising thread
             self.error = err
 
@@ -136,18 +142,21 @@ def _send_webhooks(factory: sessionmaker[Session], settings: Settings) -> None:
 
 
 def _tell_failed(session: Session, settings: Settings, job_id: int, error: str) -> None:
+    """A log's failed analysis is told to webhooks; a baseline that cannot be built says why on its page."""
     job = session.get(Job, job_id)
-    if job is not None:
+    if job is not None and job.log is not None:
         webhooks.queue(session=session, settings=settings, log=job.log, event="job_failed",
                        detail={"error": error, "attempts": job.attempts})
-        session.commit()
+    elif job is not None and job.baseline_id is not None:
+        baselines.fail(session=session, baseline_id=job.baseline_id, error=error)
+    session.commit()
 
 
-def _run_one(factory: sessionmaker[Session], settings: Settings, job_id: int, log_id: int, attempts: int,
-             worker: str, stop: threading.Event, grace_s: float) -> bool:
+def _run_one(factory: sessionmaker[Session], settings: Settings, job_id: int, kind: str, target: str,
+             attempts: int, worker: str, stop: threading.Event, grace_s: float) -> bool:
     """Run one claimed job to its end; False when it was released because the worker is stopping."""
     started = time.monotonic()
-    attempt = _Attempt(factory, settings, job_id, worker)
+    attempt = _Attempt(factory, settings, job_id, kind, worker)
     attempt.start()
     finished = _supervise(attempt, factory, settings, job_id, worker, stop, grace_s)
     if finished:
@@ -159,9 +168,13 @@ def _run_one(factory: sessionmaker[Session], settings: Settings, job_id: int, lo
             outcome = "released, queued again" if released else "ended or taken over while being released"
         except SQLAlchemyError as err:
             outcome = f"not released ({type(err).__name__}): claimed again after its lease"
-    log.info("job %d log %d attempt %d: %s in %.2f s", job_id, log_id, attempts, outcome,
+    log.info("job %d %s attempt %d: %s in %.2f s", job_id, target, attempts, outcome,
              time.monotonic() - started)
     return finished
+
+
+def _target(job: Job) -> str:
+    return f"log {job.log_id}" if job.log_id is not None else f"baseline {job.baseline_id}"
 
 
 def _idle(waiter: wakeup.Waiter | None, stop: threading.Event, poll_s: float) -> None:
@@ -203,7 +216,7 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
                 with factory() as session:
                     expired = jobs.give_up_expired(session=session)
                     job = jobs.claim(session=session, worker=name, lease_s=settings.job_lease_s)
-                    ids = None if job is None else (job.id, job.log_id, job.attempts)
+                    ids = None if job is None else (job.id, job.kind, _target(job), job.attempts)
             except SQLAlchemyError as err:  # e.g. the database restarting: wait, then try again
                 log.warning("worker %s: the database is unavailable (%s)", name, type(err).__name__)
                 stop.wait(settings.worker_poll_s)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
@@ -136,11 +136,25 @@ class _Unfit(Exception):
     """Kept features cut for another stream or segment length than this baseline needs."""
 
 
-def build_baseline(logs: list[FlightLog], cfg: AnalysisConfig = AnalysisConfig()) -> Baseline:
+def build_baseline(logs: Iterable[FlightLog], cfg: AnalysisConfig = AnalysisConfig()) -> Baseline:
     """A baseline from healthy flights; AnalysisError when they hold too little hover."""
+    return read_baseline([_given(log) for log in logs], cfg)
+
+
+def read_baseline(reads: Iterable[Callable[[], FlightLog]],
+                  cfg: AnalysisConfig = AnalysisConfig()) -> Baseline:
+    """``build_baseline`` from functions that each read one flight's log: only its features are kept, so
+    one log at a time is held in memory."""
     cut = cut_of(cfg)
-    return _baseline(lambda k, source, samples: extract(logs[k], cut, source, samples or None), len(logs),
-                     cfg)
+
+    def cutting(read: Callable[[], FlightLog]) -> Callable[[str | None, int], FlightFeatures]:
+        return lambda source, samples: extract(read(), cut, source, samples or None)
+
+    return _baseline((cutting(read) for read in reads), cfg)
+
+
+def _given(log: FlightLog) -> Callable[[], FlightLog]:
+    return lambda: log
 
 
 def baseline_from_features(features: list[FlightFeatures],
@@ -149,30 +163,31 @@ def baseline_from_features(features: list[FlightFeatures],
     them was cut for another stream or segment length than this baseline needs (read its log)."""
     cut = cut_of(cfg)
 
-    def kept(k: int, source: str | None, samples: int) -> FlightFeatures:
-        found = features[k]
-        if not found.fits(source, samples or found.own_samples, cut):
-            raise _Unfit
-        return found
+    def kept(found: FlightFeatures) -> Callable[[str | None, int], FlightFeatures]:
+        def fitting(source: str | None, samples: int) -> FlightFeatures:
+            if not found.fits(source, samples or found.own_samples, cut):
+                raise _Unfit
+            return found
+        return fitting
 
     try:
-        return _baseline(kept, len(features), cfg)
+        return _baseline((kept(f) for f in features), cfg)
     except _Unfit:
         return None
 
 
-def _baseline(flight: Callable[[int, str | None, int], FlightFeatures], count: int,
+def _baseline(flights: Iterable[Callable[[str | None, int], FlightFeatures]],
               cfg: AnalysisConfig) -> Baseline:
-    """The baseline of ``count`` flights, ``flight(k, source, samples)`` giving the k-th one's features
-    for the stream kind and segment length the flights before it chose (None, 0: not chosen yet)."""
+    """The baseline of the flights, each ``flight(source, samples)`` giving one flight's features for the
+    stream kind and segment length the flights before it chose (None, 0: not chosen yet)."""
     parts: list[Segments] = []
     summaries: list[RotorSummary] = []
     sizes: list[int] = []
     files: list[str] = []
     source: str | None = None
     samples = 0
-    for k in range(count):
-        features = flight(k, source, samples)
+    for flight in flights:
+        features = flight(source, samples)
         files.append(features.file)
         segs = features.segments
         if segs is None:

@@ -143,8 +143,10 @@ class Job(Base):
                       Index("ix_jobs_log_latest", "log_id", "id"))
 
     id: Mapped[int] = mapped_column(primary_key=True)
-    kind: Mapped[str] = mapped_column(String(32))  # "analyze"
-    log_id: Mapped[int] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"))
+    kind: Mapped[str] = mapped_column(String(32))  # "analyze" a log, or build a "baseline"
+    log_id: Mapped[int | None] = mapped_column(ForeignKey("flight_logs.id", ondelete="CASCADE"))
+    baseline_id: Mapped[int | None] = mapped_column(ForeignKey("baselines.id", ondelete="CASCADE"),
+                                                    index=True)
     priority: Mapped[int] = mapped_column(Integer, default=0, server_default=text("0"))  # lower runs first
     status: Mapped[str] = mapped_column(String(16), default="queued")
     attempts: Mapped[int] = mapped_column(Integer, default=0)
@@ -157,7 +159,7 @@ class Job(Base):
     started_at: Mapped[datetime | None]
     finished_at: Mapped[datetime | None]
 
-    log: Mapped[FlightLog] = relationship(back_populates="jobs")
+    log: Mapped[FlightLog | None] = relationship(back_populates="jobs")
 
 
 class Baseline(Base):
@@ -169,6 +171,9 @@ class Baseline(Base):
     created_by: Mapped[str | None] = mapped_column(String(64))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     active: Mapped[bool] = mapped_column(Boolean, default=True)
+    # "ready"; "building" while a worker reads its flights' logs (never active then); "failed" with error
+    state: Mapped[str] = mapped_column(String(16), default="ready", server_default=text("'ready'"))
+    error: Mapped[str | None] = mapped_column(Text)
     engine_version: Mapped[str] = mapped_column(String(16))
     params: Mapped[dict[str, Any]]
     stats: Mapped[dict[str, Any]]  # per axis: healthy_mean, healthy_std, threshold

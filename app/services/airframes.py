@@ -5,12 +5,12 @@ from __future__ import annotations
 import re
 import unicodedata
 
-from sqlalchemy import select, update
+from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
 from app.db.models import Airframe, Baseline, BaselineLog, FlightLog, Job, MaintenanceEvent
 from app.errors import ConflictError, InputError, NotFoundError
-from app.services import audit, jobs
+from app.services import audit, baselines, jobs
 
 MAX_NAME_CHARS = 64
 _NAME = re.compile(r"[\w .,:()#/+-]+")
@@ -116,7 +116,13 @@ def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None,
         raise ConflictError("the two airframes carry different flight controller boards")
     keep_has_active = session.scalar(
         select(Baseline.id).where(Baseline.airframe_id == keep_id, Baseline.active)) is not None
-    moved = len(drop.baselines)
+    # counted, not loaded: a loaded collection would still hold the moved baselines when ``drop`` is
+    # deleted, and the delete would clear their airframe
+    moved = session.scalar(select(func.count()).where(Baseline.airframe_id == drop_id))
+    # one still being built would replace keep's active baseline once built, unasked
+    baselines.fail_building(session=session, airframe_id=drop_id,
+                            error=f"its airframe was merged into {keep.name!r} before it was built; "
+                                  "set the baseline again there")
     session.execute(
         update(Baseline).where(Baseline.airframe_id == drop_id)
         .values(airframe_id=keep_id, **({"active": False} if keep_has_active else {}))

@@ -91,7 +91,7 @@ def _images(settings: Settings, log_id: int, result: FlightResult,
     return keys
 
 
-def _read(settings: Settings, sha256: str) -> ParsedLog:
+def read_stored(settings: Settings, sha256: str) -> ParsedLog:
     """The log, read from a local copy; FileNotFoundError (worth a retry: e.g. the data dir is not
     mounted on this worker's machine) when the store has no such file."""
     store = open_store(settings)
@@ -133,13 +133,13 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
     """
     with factory() as session:
         job = session.get(Job, job_id)
-        if job is None:
+        if job is None or job.log is None:
             return False
-        log_id, sha256 = job.log_id, job.log.sha256
+        log_id, sha256 = job.log.id, job.log.sha256
     features = kept_features.load(settings, log_id)
     # the log is read only when something kept from it is missing: its features, or its page's plots
     missing = features is None or not flight_plots.exists(settings, log_id)
-    flight = _read(settings, sha256) if missing else None
+    flight = read_stored(settings, sha256) if missing else None
     found = _airframe(factory, log_id, flight)
     if found is None:
         return False  # deleted meanwhile
@@ -147,7 +147,7 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
     baseline = _engine_baseline(stored)
     if features is None or (baseline is not None and not features.fits(
             baseline.source, baseline.segment_samples, cut_of(baseline.config))):
-        flight = flight or _read(settings, sha256)
+        flight = flight or read_stored(settings, sha256)
         features = features_for(flight, baseline)
         kept_features.keep(settings, log_id, features)
     if flight is not None:

@@ -18,16 +18,26 @@ from app.db.models import Job, utcnow
 from app.services import wakeup
 
 ANALYZE = "analyze"
+BUILD_BASELINE = "baseline"  # a baseline whose flights' logs must be read: the web server never reads logs
 # Claims take the lowest priority first: a flight just uploaded is never stuck behind the re-scoring of
 # a whole airframe that a new baseline or a merge queued.
 NEW_FLIGHT = 0
 RESCORE = 10
 
 
-def enqueue(*, session: Session, log_id: int, max_attempts: int, priority: int, kind: str = ANALYZE) -> Job:
-    """Queue a job in the caller's transaction; idle workers are woken when it commits."""
-    job = Job(kind=kind, log_id=log_id, status="queued", priority=priority, max_attempts=max_attempts,
-              run_after=utcnow())
+def enqueue(*, session: Session, log_id: int, max_attempts: int, priority: int) -> Job:
+    """Queue a log's analysis in the caller's transaction; idle workers are woken when it commits."""
+    return _queued(session, Job(kind=ANALYZE, log_id=log_id, priority=priority, max_attempts=max_attempts))
+
+
+def enqueue_build(*, session: Session, baseline_id: int, max_attempts: int) -> Job:
+    """Queue the building of a baseline, as urgent as a new flight: a maintainer waits for it."""
+    return _queued(session, Job(kind=BUILD_BASELINE, baseline_id=baseline_id, priority=NEW_FLIGHT,
+                                max_attempts=max_attempts))
+
+
+def _queued(session: Session, job: Job) -> Job:
+    job.status, job.run_after = "queued", utcnow()
     session.add(job)
     wakeup.request(session)
     return job

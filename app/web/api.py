@@ -96,7 +96,14 @@ def _airframe(summary: AirframeSummary) -> AirframeOut:
 def _baseline_event(baseline: Baseline) -> BaselineEvent:
     return BaselineEvent(id=baseline.id, created_at=baseline.created_at, created_by=baseline.created_by,
                          note=baseline.note, active=baseline.active,
-                         log_ids=sorted(s.log_id for s in baseline.sources))
+                         log_ids=sorted(s.log_id for s in baseline.sources),
+                         state=baseline.state, error=baseline.error)  # type: ignore[arg-type]
+
+
+def _baseline_out(baseline: Baseline) -> BaselineOut:
+    return BaselineOut.model_validate({**_baseline_event(baseline).model_dump(),
+                                       "airframe_id": baseline.airframe_id, "axes": baseline.stats,
+                                       "strength": baseline.details.get("strength")})
 
 
 def _history(hist: AirframeHistory, summary: AirframeSummary) -> AirframeHistoryOut:
@@ -289,16 +296,28 @@ def get_history(airframe_id: Id, session: SessionDep, _: ViewerDep,
 
 
 @router.post("/airframes/{airframe_id}/baselines", status_code=201, responses={
-    **NOT_FOUND, 400: problem("a flight of another airframe, an unreadable log, or a bad note"),
+    202: {"model": BaselineOut, "description": "`building`: a worker reads the flights' logs; follow "
+          "`GET /api/v1/airframes/{id}/baselines/{baseline_id}` until it is `ready` (active) or `failed`"},
+    **NOT_FOUND, 400: problem("a flight of another airframe, or a bad note"),
     422: problem("the flights hold too little hover for a baseline")})
-def set_baseline(airframe_id: Id, body: BaselineIn, session: SessionDep, settings: SettingsDep,
-                 principal: MaintainerDep) -> BaselineOut:
-    """Make healthy flights the airframe's active baseline; every flight of it is scored again."""
+def set_baseline(airframe_id: Id, body: BaselineIn, response: Response, session: SessionDep,
+                 settings: SettingsDep, principal: MaintainerDep) -> BaselineOut:
+    """Make healthy flights the airframe's active baseline; every flight of it is scored again. Built at
+    once (201) from what was kept of each flight when it was analysed; otherwise (202) built by a worker."""
     stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
                                     log_ids=body.log_ids, note=body.note, actor=principal.name)
-    return BaselineOut.model_validate({**_baseline_event(stored).model_dump(),
-                                       "airframe_id": stored.airframe_id, "axes": stored.stats,
-                                       "strength": stored.details.get("strength")})
+    if stored.state == baselines.BUILDING:
+        response.status_code = 202
+    return _baseline_out(stored)
+
+
+@router.get("/airframes/{airframe_id}/baselines/{baseline_id}", responses=NOT_FOUND)
+def get_baseline(airframe_id: Id, baseline_id: Id, session: SessionDep, _: ViewerDep) -> BaselineOut:
+    """One baseline of the airframe: its state and, once built, its numbers."""
+    stored = session.get(Baseline, baseline_id)
+    if stored is None or stored.airframe_id != airframe_id:
+        raise NotFoundError(f"no baseline {baseline_id} of airframe {airframe_id}")
+    return _baseline_out(stored)
 
 
 def _event(event: MaintenanceEvent) -> MaintenanceOut:

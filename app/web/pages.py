@@ -16,7 +16,7 @@ from app.analysis import ENGINE_VERSION
 from app.analysis.render import PAGE_HEIGHT_PX, WIDTH_PX
 from app.db.engine import begin_write
 from app.errors import AuthError, ForbiddenError
-from app.services import accounts, history, logins, maintenance, users
+from app.services import accounts, baselines, history, logins, maintenance, users
 from app.web import pages_admin, pages_maintain
 from app.web.advice import advise
 from app.web.chart import chart_data
@@ -124,7 +124,9 @@ def airframe(request: Request, session: SessionDep, principal: ViewerDep, airfra
     has_active = any(b.active for b in record.baselines)
     retired_by = None if has_active else maintenance.retired_by(session=session, airframe_id=airframe_id)
     chart = chart_data(record, events, newest=before is None)
+    building = any(b.state == baselines.BUILDING for b in record.baselines)
     return page(request, "airframe.html", principal, history=record, chart=chart,
+                refresh_s=REFRESH_S if building else None,
                 events=events, describe=maintenance.describe, kinds=maintenance.KINDS, retired_by=retired_by,
                 has_active=has_active, engine_version=ENGINE_VERSION,
                 candidates=[f for f in record.flights if f.status == "done"], others=others)

@@ -97,6 +97,9 @@ def set_baseline(request: Request, session: SessionDep, settings: SettingsDep, p
     def action() -> str:
         stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
                                         log_ids=chosen, note=note, actor=principal.name)
+        if stored.state == baselines.BUILDING:
+            return (f"baseline {stored.id} is being built from the logs of {len(stored.sources)} flight(s); "
+                    "once built, every flight of this airframe is scored against it")
         return (f"baseline {stored.id} set from {len(stored.sources)} flight(s); every flight of this "
                 "airframe is queued to be scored against it")
 

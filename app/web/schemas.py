@@ -12,6 +12,7 @@ from pydantic_core import PydanticCustomError
 Axis = Literal["x", "y", "z"]
 Verdict = Literal["healthy", "suspect", "fault", "unknown"]
 JobState = Literal["queued", "running", "done", "failed"]
+BaselineState = Literal["ready", "building", "failed"]
 RoleName = Literal["viewer", "maintainer", "admin"]
 
 MAX_ID = 2**31 - 1  # the largest id PostgreSQL's integer column holds (SQLite's holds more)
@@ -268,6 +269,9 @@ class BaselineEvent(BaseModel):
     note: str
     active: bool
     log_ids: list[int]
+    state: BaselineState = Field("ready", description="`building` while a worker reads its flights' logs "
+                                 "(it becomes active once built), `failed` when it cannot be built")
+    error: str | None = Field(None, description="why it could not be built (`failed` only)")
 
 
 class AirframeHistoryOut(BaseModel):
@@ -279,7 +283,7 @@ class AirframeHistoryOut(BaseModel):
 
 class BaselineOut(BaselineEvent):
     airframe_id: int
-    axes: dict[Axis, AxisStats]
+    axes: dict[Axis, AxisStats] = Field(description="empty until the baseline is built")
     strength: BaselineStrength | None = Field(description="null for a baseline set before engine 0.3")
 
 

@@ -11,7 +11,7 @@ from alembic.script import ScriptDirectory
 from sqlalchemy import Engine, inspect, text
 from sqlalchemy.orm import Session
 
-from app.db.migrate import alembic_config, upgrade
+from app.db.migrate import alembic_config, downgrade, upgrade
 from app.db.models import Analysis, Base, Baseline, FlightLog, Job
 
 
@@ -120,3 +120,45 @@ def test_flown_at_is_backfilled_and_queued_jobs_keep_their_place(empty_engine: E
         command.downgrade(config, before)
     assert "flown_at" not in _columns(empty_engine, "flight_logs")
     assert "priority" not in _columns(empty_engine, "jobs")
+
+
+BUILDS = "a7c9e1f3b5d7"  # baselines.state and .error, jobs.baseline_id
+
+
+def test_baselines_stored_before_builds_are_ready_and_the_downgrade_drops_those_not_built(
+        empty_engine: Engine) -> None:
+    before = ScriptDirectory.from_config(alembic_config("sqlite://")).get_revision(BUILDS).down_revision
+    assert isinstance(before, str)
+    upgrade(empty_engine, before)
+    now = datetime(2026, 12, 1, tzinfo=UTC)
+    with empty_engine.begin() as conn:
+        conn.execute(text("INSERT INTO airframes (id, name, notes, created_at) VALUES (1, 'quad', '', :t)"),
+                     {"t": now})
+        conn.execute(text("INSERT INTO flight_logs (id, sha256, original_name, size_bytes, format, "
+                          "uploaded_at, flown_at, airframe_id) VALUES (1, :sha, 'a.bin', 1, 'dataflash-bin', "
+                          ":t, :t, 1)"),
+                     {"sha": "1" * 64, "t": now})
+        conn.execute(text("INSERT INTO baselines (id, airframe_id, note, created_at, active, engine_version, "
+                          "params, stats, reference, details) VALUES (1, 1, '', :t, true, '0.5', '{}', '{}', "
+                          "'{}', '{}')"), {"t": now})
+        conn.execute(text("INSERT INTO baseline_logs (baseline_id, log_id) VALUES (1, 1)"))
+    upgrade(empty_engine)
+    with Session(empty_engine) as session:
+        assert (session.get_one(Baseline, 1).state, session.get_one(Baseline, 1).error) == ("ready", None)
+        building = Baseline(id=2, airframe_id=1, note="", active=False, state="building", engine_version="0.5",
+                            params={}, stats={}, reference={})
+        session.add(building)
+        session.flush()
+        session.execute(text("INSERT INTO baseline_logs (baseline_id, log_id) VALUES (:b, 1)"),
+                        {"b": building.id})
+        session.add_all([Job(kind="baseline", baseline_id=building.id, status="queued", max_attempts=3),
+                         Job(kind="analyze", log_id=1, status="queued", max_attempts=3)])
+        session.commit()
+    downgrade(empty_engine, before)
+    with empty_engine.connect() as conn:
+        assert conn.execute(text("SELECT id FROM baselines")).scalars().all() == [1]
+        assert conn.execute(text("SELECT baseline_id FROM baseline_logs")).scalars().all() == [1]
+        assert conn.execute(text("SELECT kind FROM jobs")).scalars().all() == ["analyze"]
+    assert "state" not in _columns(empty_engine, "baselines")
+    assert "baseline_id" not in _columns(empty_engine, "jobs")
+    upgrade(empty_engine)

@@ -15,8 +15,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis import ENGINE_VERSION
 from app.config import Settings
-from app.db.models import FlightLog, Job, utcnow
-from app.errors import InputError
+from app.db.models import Baseline, FlightLog, Job, utcnow
 from app.services import baselines
 from app.sim.simulator import FlightOptions, simulate_flight
 from app.store import blob_key, features_key
@@ -292,9 +291,16 @@ def test_a_baseline_is_built_from_kept_features_without_reading_the_logs(
     assert run_worker(settings, idle_exit=True, factory=factory) == 2
     assert analyses_of(factory, cut)[-1].verdict in {"suspect", "fault"}
     (settings.data_dir / features_key(good)).unlink()
-    with factory() as session, pytest.raises(InputError, match="file is missing"):  # no features, no file
-        baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id, log_ids=[good],
-                               note="", actor="tests")
+    with factory() as session:  # no features: a worker is to read the log, which is not there either
+        again = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
+                                       log_ids=[good], note="", actor="tests")
+    assert (again.state, again.active) == ("building", False)
+    assert run_worker(settings, idle_exit=True, factory=factory) == settings.job_max_attempts
+    with factory() as session:
+        failed, kept = session.get_one(Baseline, again.id), session.get_one(Baseline, stored.id)
+        assert (failed.state, failed.active) == ("failed", False)
+        assert failed.error is not None and "the log's file is missing from" in failed.error
+        assert (kept.state, kept.active) == ("ready", True)  # the airframe keeps the baseline it had
 
 
 @pytest.mark.realdata

@@ -126,6 +126,7 @@ def test_the_openapi_document_describes_the_api(server: Server) -> None:
     assert {"/api/v1/logs", "/api/v1/logs/{log_id}", "/api/v1/logs/{log_id}/snowflakes/{axis}.png",
             "/api/v1/logs/{log_id}/file", "/api/v1/airframes", "/api/v1/airframes/{airframe_id}",
             "/api/v1/airframes/{airframe_id}/history", "/api/v1/airframes/{airframe_id}/baselines",
+            "/api/v1/airframes/{airframe_id}/baselines/{baseline_id}",
             "/api/v1/airframes/{airframe_id}/merge", "/api/v1/tokens", "/api/v1/tokens/{token_id}",
             "/api/v1/users"} <= set(paths)
     upload_op = paths["/api/v1/logs"]["post"]

@@ -14,6 +14,7 @@ import pytest
 
 from app.db.engine import session_scope
 from app.services import audit, baselines
+from app.store import features_key
 from tests.conftest import realdata_path
 from tests.web.api_support import PNG_MAGIC, problem, run_jobs, upload
 from tests.web.conftest import Server
@@ -169,14 +170,14 @@ def test_upload_score_set_a_baseline_and_read_the_history(any_server: Server) ->
 @pytest.mark.realdata
 def test_a_baseline_is_set_while_a_worker_commits(server: Server, monkeypatch: pytest.MonkeyPatch) -> None:
     # SQLite: a request that read, then writes after another connection committed, would fail at once
-    build = baselines.build_baseline
+    build = baselines.from_kept
 
     def meanwhile(*args: Any, **kwargs: Any) -> Any:
         with session_scope(server.factory) as other:
             audit.record(session=other, actor="worker", action="analyze", target="log 1")
         return build(*args, **kwargs)
 
-    monkeypatch.setattr(baselines, "build_baseline", meanwhile)
+    monkeypatch.setattr(baselines, "from_kept", meanwhile)
     with server.client(server.token("maintainer")) as client:
         good = upload(client, realdata_path("propcut/good_prop_hover_2.BIN")).json()["id"]
         run_jobs(server)
@@ -221,3 +222,35 @@ def test_a_simulated_flight_tells_what_its_verdict_rests_on(any_server: Server,
         check_evidence(unknown["evidence"], scored=False)  # why there is no verdict: too little of it
         assert f"a verdict needs {unknown['evidence']['needed_s']:.0f} s" in unknown["reason"]
         assert unknown["second_opinion"] is None and unknown["suspect_rotor"] is None
+
+
+def test_a_baseline_whose_features_are_gone_is_built_by_a_worker_and_followed_until_ready(
+        any_server: Server, sim_log: Callable[..., Path]) -> None:
+    with any_server.client(any_server.token("maintainer")) as client:
+        good = upload(client, sim_log(), name="healthy.bin").json()["id"]
+        assert run_jobs(any_server) == 1
+        airframe_id = _log(client, good)["airframe_id"]
+        (any_server.settings.data_dir / features_key(good)).unlink()  # e.g. analysed by an older release
+        made = client.post(f"/api/v1/airframes/{airframe_id}/baselines", json={"log_ids": [good]})
+        assert made.status_code == 202, made.text
+        building = made.json()
+        assert (building["state"], building["active"], building["axes"], building["error"]) == (
+            "building", False, {}, None)
+        url = f"/api/v1/airframes/{airframe_id}/baselines/{building['id']}"
+        assert client.get(url).json() == building
+        page = client.get(f"/airframes/{airframe_id}")
+        assert page.status_code == 200
+        assert f"Baseline {building['id']} is being built" in page.text
+        assert '<meta http-equiv="refresh"' in page.text  # until it is built
+        assert _log(client, good)["status"] == "done"  # the flight's own status is untouched by the build
+
+        assert run_jobs(any_server) == 2  # the build, then the flight scored against it
+        ready = client.get(url).json()
+        assert (ready["state"], ready["active"], set(ready["axes"])) == ("ready", True, {"x", "y", "z"})
+        check_strength(ready["strength"], flights=1)
+        history = client.get(f"/api/v1/airframes/{airframe_id}/history").json()
+        assert [(b["id"], b["state"], b["active"]) for b in history["baselines"]] == [
+            (building["id"], "ready", True)]
+        assert _log(client, good)["analysis"]["baseline"]["id"] == building["id"]
+        assert '<meta http-equiv="refresh"' not in client.get(f"/airframes/{airframe_id}").text
+        assert problem(client.get(f"/api/v1/airframes/{airframe_id + 1}/baselines/{building['id']}"), 404)

@@ -38,6 +38,7 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("POST", "/airframes/{airframe_id}/rename"): "maintainer",
     ("POST", "/airframes/{airframe_id}/merge"): "maintainer",
     ("POST", "/api/v1/airframes/{airframe_id}/baselines"): "maintainer",
+    ("GET", "/api/v1/airframes/{airframe_id}/baselines/{baseline_id}"): "viewer",
     ("POST", "/api/v1/airframes/{airframe_id}/events"): "maintainer",
     ("GET", "/api/v1/airframes/{airframe_id}/events"): "viewer",
     ("POST", "/airframes/{airframe_id}/events"): "maintainer",
