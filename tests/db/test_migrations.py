@@ -145,8 +145,8 @@ def test_baselines_stored_before_builds_are_ready_and_the_downgrade_drops_those_
     upgrade(empty_engine)
     with Session(empty_engine) as session:
         assert (session.get_one(Baseline, 1).state, session.get_one(Baseline, 1).error) == ("ready", None)
-        building = Baseline(id=2, airframe_id=1, note="", active=False, state="building", engine_version="0.5",
-                            params={}, stats={}, reference={})
+        building = Baseline(id=2, airframe_id=1, note="", active=False, state="building",
+                            engine_version="0.5", params={}, stats={}, reference={})
         session.add(building)
         session.flush()
         session.execute(text("INSERT INTO baseline_logs (baseline_id, log_id) VALUES (:b, 1)"),
