@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import IO, Any, BinaryIO, cast
+from typing import Any, BinaryIO
 
 import httpx
 from tqdm import tqdm
@@ -56,23 +56,11 @@ def parse_fail_on(text: str | None) -> frozenset[str]:
     return levels
 
 
-class _Progress:
-    """A file object that moves a progress bar as httpx reads it."""
-
-    def __init__(self, handle: BinaryIO, bar: tqdm[Any]) -> None:
-        self._handle, self._bar = handle, bar
-
-    def read(self, size: int = -1) -> bytes:
-        data = self._handle.read(CHUNK_BYTES if size is None or size < 0 else size)
-        self._bar.update(len(data))
-        return data
-
-    def fileno(self) -> int:  # lets httpx send a Content-Length instead of a chunked body
-        return self._handle.fileno()
-
-    def __iter__(self) -> Iterator[bytes]:
-        while chunk := self.read(CHUNK_BYTES):
-            yield chunk
+def _chunks(handle: BinaryIO, bar: tqdm[Any]) -> Iterator[bytes]:
+    """The file's bytes, moving a progress bar as httpx sends them."""
+    while chunk := handle.read(CHUNK_BYTES):
+        bar.update(len(chunk))
+        yield chunk
 
 
 def _detail(answer: httpx.Response) -> str:
@@ -113,10 +101,11 @@ def _upload(http: _Retrying, path: Path, airframe: str | None, progress: bool) -
     def post() -> httpx.Response:  # each try reads the file from its start
         with path.open("rb") as handle, tqdm(total=size, unit="B", unit_scale=True, desc=path.name,
                                              disable=not progress, leave=False, file=sys.stderr) as bar:
-            body = cast(IO[bytes], _Progress(handle, bar))
-            files = {"file": (path.name, body, "application/octet-stream")}
-            form = {"airframe": airframe} if airframe else {}
-            return http.client.post("/api/v1/logs", files=files, data=form)
+            # the file as the body: the server hashes it into place, with no form to take apart
+            query = {"filename": path.name, **({"airframe": airframe} if airframe else {})}
+            headers = {"Content-Length": str(size), "Content-Type": "application/octet-stream"}
+            return http.client.post("/api/v1/logs/raw", params=query, content=_chunks(handle, bar),
+                                    headers=headers)
 
     answer = http.send(post)
     if answer.status_code not in (200, 202):

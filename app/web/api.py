@@ -9,13 +9,17 @@ writing one once another connection (a worker) has committed.
 from __future__ import annotations
 
 import gzip
+from collections.abc import AsyncIterator, Iterator
 from datetime import datetime
 from functools import partial
 from typing import Annotated, Any
 from urllib.parse import quote
 
+from anyio import from_thread
 from fastapi import APIRouter, Depends, File, Form, Query, Request, Response, UploadFile
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
+from sqlalchemy.orm import Session
 
 from app.db.engine import begin_write
 from app.db.models import Baseline, FlightLog, MaintenanceEvent
@@ -131,6 +135,51 @@ def upload_log(request: Request, response: Response, session: SessionDep, settin
     ingested = ingest.ingest_upload(session=session, settings=settings,
                                     chunks=iter(partial(file.file.read, CHUNK_BYTES), b""),
                                     filename=file.filename, airframe_name=airframe, uploader=principal.name)
+    return _uploaded(request, response, session, ingested, airframe)
+
+
+async def upload_log_raw(request: Request, response: Response, session: SessionDep, settings: SettingsDep,
+                          principal: MaintainerDep,
+                          filename: Annotated[str, Query(min_length=1, max_length=255,
+                                                         description="the file's name")],
+                          airframe: Annotated[str | None, Query(max_length=128, description="the airframe's "
+                                                                "name, for logs that name no board")] = None,
+                          ) -> Uploaded:
+    """``POST /api/v1/logs`` with the file as the whole request body (any content type) and its name in
+    the query: the body is hashed into place as it arrives, with no form to take apart and copy."""
+    body = _coalesced(request.stream())
+
+    async def next_chunk() -> bytes | None:
+        return await anext(body, None)
+
+    def chunks() -> Iterator[bytes]:
+        while (chunk := from_thread.run(next_chunk)) is not None:
+            yield chunk
+
+    def keep() -> Uploaded:
+        ingested = ingest.ingest_upload(session=session, settings=settings, chunks=chunks(),
+                                        filename=filename, airframe_name=airframe, uploader=principal.name)
+        return _uploaded(request, response, session, ingested, airframe)
+
+    return await run_in_threadpool(keep)
+
+
+async def _coalesced(stream: AsyncIterator[bytes]) -> AsyncIterator[bytes]:
+    """The body in pieces of about CHUNK_BYTES: one hop to the ingesting thread per piece, not per read."""
+    pending: list[bytes] = []
+    size = 0
+    async for piece in stream:
+        pending.append(piece)
+        size += len(piece)
+        if size >= CHUNK_BYTES:
+            yield b"".join(pending)
+            pending, size = [], 0
+    if size:
+        yield b"".join(pending)
+
+
+def _uploaded(request: Request, response: Response, session: Session, ingested: ingest.Ingested,
+              airframe: str | None) -> Uploaded:
     log = ingested.log
     response.headers["Location"] = log_api_url(request, log.id)
     on = log.airframe.name if log.airframe is not None else None
@@ -148,13 +197,14 @@ def upload_log(request: Request, response: Response, session: SessionDep, settin
     return answer
 
 
-router.add_api_route(
-    "/logs", upload_log, methods=["POST"], status_code=202, dependencies=[Depends(one_file)],
-    summary="Upload a flight log",
-    responses={200: {"model": Uploaded, "description": "the same bytes were uploaded before"},
-               400: problem("not a flight log, empty, a bad airframe name, or more than one file; "
-                             "nothing is stored"),
-               413: problem("larger than the upload limit")})
+_UPLOAD_ANSWERS: dict[int | str, dict[str, Any]] = {
+    200: {"model": Uploaded, "description": "the same bytes were uploaded before"},
+    400: problem("not a flight log, empty, a bad airframe name, or more than one file; nothing is stored"),
+    413: problem("larger than the upload limit")}
+router.add_api_route("/logs", upload_log, methods=["POST"], status_code=202, dependencies=[Depends(one_file)],
+                     summary="Upload a flight log", responses=_UPLOAD_ANSWERS)
+router.add_api_route("/logs/raw", upload_log_raw, methods=["POST"], status_code=202,
+                     summary="Upload a flight log as the request body", responses=_UPLOAD_ANSWERS)
 
 
 _Zoned = "ISO 8601 with a zone, e.g. 2026-12-20T09:30:00Z"

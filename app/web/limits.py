@@ -22,7 +22,7 @@ Receive = Callable[[], Awaitable[Message]]
 Send = Callable[[Message], Awaitable[None]]
 ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
 
-UPLOAD_PATHS = frozenset({"/api/v1/logs", "/upload"})
+UPLOAD_PATHS = frozenset({"/api/v1/logs", "/api/v1/logs/raw", "/upload"})
 FORM_SLACK_BYTES = 64 * 1024  # multipart framing and the form's other fields
 OTHER_BODY_BYTES = 1024 * 1024  # JSON and forms: a baseline's log ids, a note, a login
 MAX_FILES_PER_UPLOAD = 20  # the upload page takes several files in one request

@@ -16,6 +16,7 @@ MULTIPART = {"content-type": "multipart/form-data; boundary=b0undary"}
 HEAD = (b'--b0undary\r\nContent-Disposition: form-data; name="file"; filename="big.bin"\r\n'
         b"Content-Type: application/octet-stream\r\n\r\n")
 TAIL = b"\r\n--b0undary--\r\n"
+RAW = "/api/v1/logs/raw?filename=big.bin"  # the file as the whole body
 
 
 def _chunked(total: int) -> Iterator[bytes]:
@@ -37,10 +38,11 @@ def _answer_to_a_body_never_sent(server: Server, path: str, headers: str) -> str
 
 def test_a_body_is_refused_without_being_waited_for(small_server: Server) -> None:
     multipart = "Content-Type: multipart/form-data; boundary=b0undary\r\n"
-    assert _answer_to_a_body_never_sent(small_server, "/api/v1/logs", multipart).startswith("HTTP/1.1 401")
     token = f"Authorization: Bearer {small_server.token('maintainer')}\r\n"
-    assert _answer_to_a_body_never_sent(small_server, "/api/v1/logs", multipart + token).startswith(
-        "HTTP/1.1 413")
+    for path in ("/api/v1/logs", RAW):
+        assert _answer_to_a_body_never_sent(small_server, path, multipart).startswith("HTTP/1.1 401"), path
+        assert _answer_to_a_body_never_sent(small_server, path, multipart + token).startswith(
+            "HTTP/1.1 413"), path
     assert _answer_to_a_body_never_sent(small_server, "/login", "").startswith("HTTP/1.1 413")
     nothing_stored(small_server)
 
@@ -65,9 +67,13 @@ def test_the_upload_page_without_a_session_goes_to_the_login(small_server: Serve
 def test_a_chunked_upload_over_the_limit_is_cut_off_with_413(small_server: Server) -> None:
     token = small_server.token("maintainer")
     with small_server.client(token) as client:
-        answer = client.post("/api/v1/logs", content=_chunked(8 * SMALL_UPLOAD_BYTES), headers=MULTIPART)
-    assert answer.request.headers["transfer-encoding"] == "chunked"
-    assert f"limit of {SMALL_UPLOAD_BYTES} bytes" in problem(answer, 413)
+        answers = [client.post("/api/v1/logs", content=_chunked(8 * SMALL_UPLOAD_BYTES), headers=MULTIPART),
+                   client.post(RAW, content=_chunked(8 * SMALL_UPLOAD_BYTES))]
+        # within the web limit (the form's slack) but over the upload's: the staging stops it
+        answers.append(client.post(RAW, content=_chunked(SMALL_UPLOAD_BYTES + 65536)))
+    for answer in answers:
+        assert answer.request.headers["transfer-encoding"] == "chunked"
+        assert f"limit of {SMALL_UPLOAD_BYTES} bytes" in problem(answer, 413)
     nothing_stored(small_server)
 
 
@@ -127,7 +133,7 @@ def test_a_made_up_credential_is_refused_before_its_body_is_read(server: Server)
         "Cookie: propwatch_session=eyJ1c2VyX2lkIjogMX0=.aaaa.bbbb\r\n": "401",  # a session never signed
         f"Authorization: Bearer {viewer}\r\n": "403",  # a real caller who may not upload
     }
-    for path in ("/api/v1/logs", "/upload"):
+    for path in ("/api/v1/logs", RAW, "/upload"):
         for headers, status in callers.items():
             before = _written_bytes()
             line, took = _stream_until_answered(server, path, headers)
