@@ -52,7 +52,8 @@ def chart_data(history: AirframeHistory, events: list[MaintenanceEvent] | None =
     if not scored:
         return {"flights": [], "baselines": [], "events": []}
     baselines = [{"at": _at(b, scored), "label": f"baseline {b.id}{' (active)' if b.active else ''}"}
-                 for b in sorted(history.baselines, key=lambda b: (b.created_at, b.id))]
+                 for b in sorted(history.baselines, key=lambda b: (b.created_at, b.id))
+                 if b.state == "ready"]  # one being built, or that could not be, was never a baseline
     last = None if newest else scored[-1].when
     shown = [e for e in events or [] if scored[0].when <= e.done_at and (last is None or e.done_at <= last)]
     marks = [{"at": _when(e.done_at, scored), "label": maintenance.describe(e), "kind": e.kind}

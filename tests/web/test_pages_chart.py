@@ -23,8 +23,8 @@ def flight(log_id: int, day: int, z: float | None) -> FlightEntry:
     return FlightEntry(log, analysis, "done")
 
 
-def baseline(baseline_id: int, sources: list[int], active: bool) -> Baseline:
-    stored = Baseline(id=baseline_id, created_at=START + timedelta(days=400), active=active)
+def baseline(baseline_id: int, sources: list[int], active: bool, state: str = "ready") -> Baseline:
+    stored = Baseline(id=baseline_id, created_at=START + timedelta(days=400), active=active, state=state)
     stored.sources = [BaselineLog(log_id=i) for i in sources]
     return stored
 
@@ -47,9 +47,11 @@ def test_scored_flights_come_oldest_first_with_their_verdict_link_and_thresholds
 
 def test_a_baseline_sits_at_the_newest_flight_it_was_made_from() -> None:
     flights = [flight(1, 0, 0.9), flight(2, 1, 0.9), flight(3, 2, 0.5)]
-    made = [baseline(2, [1, 2], True), baseline(1, [1], False), baseline(3, [9], False)]
+    made = [baseline(2, [1, 2], True), baseline(1, [1], False), baseline(3, [9], False),
+            baseline(4, [3], False, "building"), baseline(5, [3], False, "failed")]
     data = chart_data(history(flights, made))
-    # baseline 3 was made from a flight not on this page: placed by its date, here after them all
+    # baseline 3 was made from a flight not on this page: placed by its date, here after them all;
+    # 4 and 5 were never made
     assert data["baselines"] == [{"at": 0.0, "label": "baseline 1"},
                                  {"at": 1.0, "label": "baseline 2 (active)"},
                                  {"at": 2.0, "label": "baseline 3"}]
