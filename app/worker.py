@@ -215,6 +215,9 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
             try:
                 with factory() as session:
                     expired = jobs.give_up_expired(session=session)
+                    for baseline_id in filter(None, expired):  # a build nobody finished: not building now
+                        baselines.fail(session=session, baseline_id=baseline_id, error=jobs.GAVE_UP)
+                    session.commit()
                     job = jobs.claim(session=session, worker=name, lease_s=settings.job_lease_s)
                     ids = None if job is None else (job.id, job.kind, _target(job), job.attempts)
             except SQLAlchemyError as err:  # e.g. the database restarting: wait, then try again
@@ -222,7 +225,8 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
                 stop.wait(settings.worker_poll_s)
                 continue
             if expired:
-                log.info("gave up %d job(s) whose worker stopped responding on the last attempt", expired)
+                log.info("gave up %d job(s) whose worker stopped responding on the last attempt",
+                         len(expired))
             if ids is None:
                 _send_webhooks(factory, settings)
                 if idle_exit:

@@ -142,15 +142,19 @@ def release(*, session: Session, job_id: int, worker: str) -> bool:
     return _rows(result) > 0
 
 
-def give_up_expired(*, session: Session, now: datetime | None = None) -> int:
-    """Fail jobs whose lease ran out after their last allowed attempt, so they stop being claimed."""
+GAVE_UP = "the worker stopped responding on the last attempt"
+
+
+def give_up_expired(*, session: Session, now: datetime | None = None) -> list[int | None]:
+    """Fail jobs whose lease ran out after their last allowed attempt, so they stop being claimed, in
+    the caller's transaction; the baseline id of each (None for a log's analysis), for the caller to
+    fail those baselines in the same transaction."""
     now = now or utcnow()
-    result = session.execute(
+    given_up = session.execute(
         update(Job)
         .where(Job.status == "running", Job.lease_until < now, Job.attempts >= Job.max_attempts)
-        .values(status="failed", finished_at=now, lease_until=None,
-                last_error="the worker stopped responding on the last attempt")
+        .values(status="failed", finished_at=now, lease_until=None, last_error=GAVE_UP)
+        .returning(Job.baseline_id)
         .execution_options(synchronize_session=False)
-    )
-    session.commit()
-    return _rows(result)
+    ).scalars().all()
+    return list(given_up)

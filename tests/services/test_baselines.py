@@ -4,10 +4,11 @@ reads the logs while other requests change the database."""
 from __future__ import annotations
 
 import threading
+import time
 from datetime import timedelta
 
 import pytest
-from sqlalchemy import select
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis.document import baseline_dict
@@ -154,3 +155,18 @@ def test_a_merge_fails_a_baseline_still_being_built_on_the_airframe_it_removes(
     with factory() as session:  # it moved with its flight, as every baseline of the merged airframe does
         assert session.get_one(Baseline, building.id).airframe_id == keep_id
         assert session.get_one(FlightLog, good).airframe_id == keep_id
+
+
+def test_a_build_whose_worker_stopped_on_its_last_attempt_fails_its_baseline(
+        factory: sessionmaker[Session], settings: Settings) -> None:
+    (good,), airframe_id = analysed_flights(factory, settings, GOOD)
+    _forget_features(settings, good)
+    building = _set(factory, settings, airframe_id, [good])
+    with factory() as session:  # a worker takes its one attempt and dies: its lease runs out
+        session.execute(update(Job).where(Job.baseline_id == building.id).values(max_attempts=1))
+        session.commit()
+        claimed = jobs.claim(session=session, worker="gone", lease_s=0.01)
+        assert claimed is not None and claimed.baseline_id == building.id
+    time.sleep(0.05)
+    assert run_worker(settings, idle_exit=True, factory=factory) == 0
+    assert _states(factory) == [(building.id, "failed", False, jobs.GAVE_UP)]
