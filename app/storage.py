@@ -11,9 +11,11 @@ import re
 import tempfile
 import time
 import unicodedata
-from collections.abc import Iterable
+from collections.abc import AsyncIterable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+
+from anyio import to_thread
 
 from app.config import Settings
 from app.errors import DiskFullError, InputError, StoreUnavailableError, UploadTooLargeError
@@ -37,33 +39,72 @@ def ensure_dirs(settings: Settings) -> None:
     settings.tmp_dir.mkdir(parents=True, exist_ok=True)
 
 
+class _Staging:
+    """A new file in ``tmp/`` that chunks are written to while hashed and counted."""
+
+    def __init__(self, settings: Settings) -> None:
+        ensure_dirs(settings)
+        self.limit = settings.max_upload_bytes
+        self.digest, self.size = hashlib.sha256(), 0
+        fd, name = tempfile.mkstemp(prefix="upload-", dir=settings.tmp_dir)
+        self.path, self.out = Path(name), os.fdopen(fd, "wb")
+
+    def write(self, chunk: bytes) -> None:
+        self.size += len(chunk)
+        if self.size > self.limit:
+            raise UploadTooLargeError(f"the upload is larger than the limit of {self.limit} bytes")
+        self.digest.update(chunk)
+        self.out.write(chunk)
+
+    def done(self) -> StagedUpload:
+        self.out.close()
+        if self.size == 0:
+            raise InputError("the upload is empty")
+        return StagedUpload(self.path, self.digest.hexdigest(), self.size)
+
+    def discard(self, err: BaseException) -> BaseException:
+        """Remove the file; the error to raise for ``err``."""
+        self.out.close()
+        self.path.unlink(missing_ok=True)
+        return DiskFullError() if isinstance(err, OSError) and err.errno == errno.ENOSPC else err
+
+
 def stage_upload(chunks: Iterable[bytes], settings: Settings) -> StagedUpload:
     """Write ``chunks`` to a new file in ``tmp/``, hashing and counting as it goes; nothing is kept
     when the upload is empty or passes ``settings.max_upload_bytes``."""
-    ensure_dirs(settings)
-    digest, size = hashlib.sha256(), 0
-    fd, name = tempfile.mkstemp(prefix="upload-", dir=settings.tmp_dir)
-    path = Path(name)
+    staging = _Staging(settings)
     try:
-        with os.fdopen(fd, "wb") as out:
-            for chunk in chunks:
-                size += len(chunk)
-                if size > settings.max_upload_bytes:
-                    raise UploadTooLargeError(
-                        f"the upload is larger than the limit of {settings.max_upload_bytes} bytes")
-                digest.update(chunk)
-                out.write(chunk)
-        if size == 0:
-            raise InputError("the upload is empty")
-    except OSError as err:
-        path.unlink(missing_ok=True)
-        if err.errno == errno.ENOSPC:
-            raise DiskFullError() from None
-        raise
-    except BaseException:
-        path.unlink(missing_ok=True)
-        raise
-    return StagedUpload(path, digest.hexdigest(), size)
+        for chunk in chunks:
+            staging.write(chunk)
+        return staging.done()
+    except BaseException as err:
+        refused = staging.discard(err)
+        if refused is err:
+            raise
+        raise refused from None
+
+
+async def stage_stream(chunks: AsyncIterable[bytes], settings: Settings) -> StagedUpload:
+    """``stage_upload`` of a request body as it arrives: the file is written from the thread pool about
+    CHUNK_BYTES at a time, and no thread waits on the network meanwhile."""
+    staging = await to_thread.run_sync(_Staging, settings)
+    try:
+        pending: list[bytes] = []
+        size = 0
+        async for piece in chunks:
+            pending.append(piece)
+            size += len(piece)
+            if size >= CHUNK_BYTES:
+                await to_thread.run_sync(staging.write, b"".join(pending))
+                pending, size = [], 0
+        if pending:
+            await to_thread.run_sync(staging.write, b"".join(pending))
+        return await to_thread.run_sync(staging.done)
+    except BaseException as err:
+        refused = staging.discard(err)
+        if refused is err:
+            raise
+        raise refused from None
 
 
 def safe_filename(name: str | None, fallback: str = "upload.bin") -> str:

@@ -70,14 +70,17 @@ class _Attempt(threading.Thread):
         # a daemon: a job released after the grace period must not keep the process alive
         super().__init__(name=f"job-{job_id}", daemon=True)
         self._args = (factory, settings, job_id, worker)
-        self._run = _RUNS[kind]
+        self._kind = kind
         self.stored = False
         self.error: Exception | None = None
 
     def run(self) -> None:
         factory, settings, job_id, worker = self._args
         try:
-            self.stored = self._run(factory=factory, settings=settings, job_id=job_id, worker=worker)
+            run = _RUNS.get(self._kind)
+            if run is None:
+                raise analyses.PermanentJobError(f"this worker does not run {self._kind!r} jobs")
+            self.stored = run(factory=factory, settings=settings, job_id=job_id, worker=worker)
         except Exception as err:  # recorded on the job by the supervising thread
             self.error = err
 
@@ -142,14 +145,12 @@ def _send_webhooks(factory: sessionmaker[Session], settings: Settings) -> None:
 
 
 def _tell_failed(session: Session, settings: Settings, job_id: int, error: str) -> None:
-    """A log's failed analysis is told to webhooks; a baseline that cannot be built says why on its page."""
+    """A log's failed analysis is told to webhooks (a failed build fails its baseline: fail_unfinished)."""
     job = session.get(Job, job_id)
     if job is not None and job.log is not None:
         webhooks.queue(session=session, settings=settings, log=job.log, event="job_failed",
                        detail={"error": error, "attempts": job.attempts})
-    elif job is not None and job.baseline_id is not None:
-        baselines.fail(session=session, baseline_id=job.baseline_id, error=error)
-    session.commit()
+        session.commit()
 
 
 def _run_one(factory: sessionmaker[Session], settings: Settings, job_id: int, kind: str, target: str,
@@ -215,8 +216,7 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
             try:
                 with factory() as session:
                     expired = jobs.give_up_expired(session=session)
-                    for baseline_id in filter(None, expired):  # a build nobody finished: not building now
-                        baselines.fail(session=session, baseline_id=baseline_id, error=jobs.GAVE_UP)
+                    baselines.fail_unfinished(session=session)  # with the job that failed to build them
                     session.commit()
                     job = jobs.claim(session=session, worker=name, lease_s=settings.job_lease_s)
                     ids = None if job is None else (job.id, job.kind, _target(job), job.attempts)
@@ -225,8 +225,7 @@ def run_worker(settings: Settings, *, name: str | None = None, stop: threading.E
                 stop.wait(settings.worker_poll_s)
                 continue
             if expired:
-                log.info("gave up %d job(s) whose worker stopped responding on the last attempt",
-                         len(expired))
+                log.info("gave up %d job(s) whose worker stopped responding on the last attempt", expired)
             if ids is None:
                 _send_webhooks(factory, settings)
                 if idle_exit:

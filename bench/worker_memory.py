@@ -1,8 +1,9 @@
 """A worker's peak memory on one log: `propwatch worker --max-jobs 1` in its own process, on a SQLite
 file, analysing a simulated 400 Hz log of each size against a baseline (its features are not kept yet,
-so the log is read), and an idle worker for comparison.
+so the log is read), and an idle worker for comparison; with ``--baseline-flights N``, then one worker
+building a baseline of N logs of the last size from the logs themselves (their kept features removed).
 
-    python bench/worker_memory.py [--minutes 5 24]
+    python bench/worker_memory.py [--minutes 5 24] [--baseline-flights 3]
 
 Peak memory is the worker's VmHWM (its resident set's high-water mark, /proc/PID/status), read every
 5 ms until it exits: not ``wait4``'s ru_maxrss, which Linux carries over from the forked copy of this
@@ -24,10 +25,11 @@ from sqlalchemy import select
 from app.config import Settings
 from app.db.engine import make_engine, session_factory
 from app.db.migrate import upgrade
-from app.db.models import FlightLog, Job
+from app.db.models import Baseline, FlightLog, Job
 from app.services import baselines
 from app.services.ingest import ingest_upload
 from app.sim.simulator import FlightOptions, simulate_flight
+from app.store import features_key
 from app.worker import run_worker
 
 AIRFRAME = "bench quad"
@@ -59,6 +61,7 @@ def _worker_peak_mb(env: dict[str, str], *args: str) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--minutes", type=float, nargs="+", default=[5.0, 24.0])
+    parser.add_argument("--baseline-flights", type=int, default=0)
     args = parser.parse_args()
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
     with tempfile.TemporaryDirectory() as tmp:
@@ -100,6 +103,22 @@ def main() -> None:
                 verdict = job.log.analyses[-1].verdict if job.status == "done" else job.status
             mb = size / 1e6
             print(f"| {mb:.1f} | {peak:.0f} | {peak / mb:.2f} | {(peak - idle) / mb:.2f} | {verdict} |")
+        if args.baseline_flights:
+            sources = [ingest(args.minutes[-1], seed=100 + k) for k in range(args.baseline_flights)]
+            run_worker(settings, idle_exit=True, factory=factory)  # analysed: flights of the airframe
+            for log_id, _ in sources:
+                (settings.data_dir / features_key(log_id)).unlink()
+            with factory() as session:
+                stored = baselines.set_baseline(session=session, settings=settings, airframe_id=airframe_id,
+                                                log_ids=[i for i, _ in sources], note="", actor="bench")
+            assert stored.state == "building"
+            peak = _worker_peak_mb(env, "--max-jobs", "1")
+            with factory() as session:
+                state = session.get_one(Baseline, stored.id).state
+            mb = max(size for _, size in sources) / 1e6
+            print(f"\nA baseline of {len(sources)} logs of {mb:.1f} MB, built by one worker from the logs "
+                  f"(state {state}): peak {peak:.0f} MB, {peak / mb:.2f}x one log, "
+                  f"{(peak - idle) / mb:.2f}x above idle.")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ import unicodedata
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from app.db.models import Airframe, Baseline, BaselineLog, FlightLog, Job, MaintenanceEvent
+from app.db.models import Airframe, Baseline, FlightLog, Job, MaintenanceEvent
 from app.errors import ConflictError, InputError, NotFoundError
 from app.services import audit, baselines, jobs
 
@@ -74,9 +74,9 @@ def assign_log(*, session: Session, log_id: int, name: str, actor: str | None,
         raise NotFoundError(f"no log {log_id}")
     if log.airframe is not None and log.airframe.board_id is not None:
         raise ConflictError("the board in this log decides its airframe; merge the two airframes instead")
-    used = session.scalar(select(BaselineLog.baseline_id).where(BaselineLog.log_id == log_id))
+    used = baselines.made_from(session, log_id)
     if used is not None:
-        raise ConflictError(f"baseline {used} was made from this log; set a new baseline first")
+        raise ConflictError(used)
     airframe = by_name(session=session, name=name, create=True)
     assert airframe is not None
     if log.airframe_id == airframe.id:

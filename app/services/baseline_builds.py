@@ -3,6 +3,7 @@ one at a time, build it, and make it the airframe's active baseline (app.service
 
 from __future__ import annotations
 
+import errno
 from collections.abc import Callable
 
 from sqlalchemy import select
@@ -24,6 +25,10 @@ def _reader(settings: Settings, log_id: int, sha256: str) -> Callable[[], Parsed
             return read_stored(settings, sha256)
         except PermanentJobError as err:
             raise PermanentJobError(f"log {log_id} cannot be a baseline: {err}") from None
+        except FileNotFoundError as err:  # worth a retry: the store may be back
+            raise FileNotFoundError(errno.ENOENT, f"log {log_id} cannot be a baseline: {err.strerror} "
+                                    "(`propwatch check` lists such logs; upload the file again to restore "
+                                    "it)") from None
     return read
 
 
@@ -55,7 +60,8 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
         if not jobs.finish(session=session, job_id=job_id, worker=worker):
             session.rollback()
             return False
-        stored = session.get(Baseline, baseline_id, populate_existing=True)
+        # locked: a merge or another baseline that fails this one meanwhile is waited for and seen
+        stored = session.get(Baseline, baseline_id, populate_existing=True, with_for_update=True)
         if engine is not None and stored is not None and stored.state == baselines.BUILDING:
             try:  # the flights as they are now: merged, or a propeller changed, while it was built
                 baselines.flights(session, stored.airframe_id, ids)

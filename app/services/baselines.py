@@ -6,7 +6,7 @@ background; the previous baseline stays in the history."""
 
 from __future__ import annotations
 
-from sqlalchemy import select, update
+from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
 from app.analysis import ENGINE_VERSION
@@ -45,6 +45,18 @@ def flights(session: Session, airframe_id: int, ids: list[int]) -> tuple[Airfram
     return airframe, rows
 
 
+def made_from(session: Session, log_id: int) -> str | None:
+    """Why the log must stay as it is: a baseline was made, or is being built, from it (a failed one
+    holds no flight); None otherwise."""
+    found = session.execute(select(Baseline.id, Baseline.state).join(BaselineLog)
+                            .where(BaselineLog.log_id == log_id, Baseline.state != FAILED)
+                            .order_by(Baseline.id).limit(1)).first()
+    if found is None:
+        return None
+    made = "is being built" if found.state == BUILDING else "was made"
+    return f"baseline {found.id} {made} from this log; set a new baseline first"
+
+
 def from_kept(settings: Settings, log_ids: list[int]) -> EngineBaseline | None:
     """The baseline from the flights' kept features, without reading their logs; None when a flight has
     none, or none cut as this baseline needs. AnalysisError when they hold too little hover."""
@@ -78,6 +90,9 @@ def set_baseline(*, session: Session, settings: Settings, airframe_id: int, log_
     stored.sources = [BaselineLog(log_id=r.id) for r in rows]
     session.add(stored)
     session.flush()
+    # one still being built would replace this one once built: the newest choice stands
+    fail_building(session=session, airframe_id=airframe.id, error=f"replaced by baseline {stored.id} before "
+                  "it was built", besides=stored.id)
     if engine is None:
         jobs.enqueue_build(session=session, baseline_id=stored.id, max_attempts=settings.job_max_attempts)
     else:
@@ -92,7 +107,8 @@ def activate(*, session: Session, settings: Settings, stored: Baseline, engine: 
     """Fill a building baseline with what the engine built, make it the airframe's active one and queue
     every flight of the airframe again, in the caller's writing transaction."""
     described = baseline_dict(engine)
-    stored.params, stored.stats = engine.config.as_dict(), described["axes"]
+    stored.engine_version, stored.params = ENGINE_VERSION, engine.config.as_dict()
+    stored.stats = described["axes"]
     stored.reference, stored.details = baseline_to_dict(engine), {"strength": described["strength"]}
     session.execute(update(Baseline).where(Baseline.airframe_id == stored.airframe_id, Baseline.active)
                     .values(active=False))
@@ -118,7 +134,22 @@ def fail(*, session: Session, baseline_id: int, error: str) -> None:
                     .values(state=FAILED, error=error[:2000]))
 
 
-def fail_building(*, session: Session, airframe_id: int, error: str) -> None:
-    """Every baseline of the airframe still being built fails, in the caller's transaction."""
-    session.execute(update(Baseline).where(Baseline.airframe_id == airframe_id, Baseline.state == BUILDING)
-                    .values(state=FAILED, error=error[:2000]))
+def fail_building(*, session: Session, airframe_id: int, error: str, besides: int | None = None) -> None:
+    """Every baseline of the airframe still being built (but ``besides``) fails, in the caller's
+    transaction."""
+    building = (Baseline.airframe_id == airframe_id) & (Baseline.state == BUILDING)
+    if besides is not None:
+        building &= Baseline.id != besides
+    session.execute(update(Baseline).where(building).values(state=FAILED, error=error[:2000]))
+
+
+def fail_unfinished(*, session: Session) -> None:
+    """Baselines still marked building whose job ended without building them (it failed for good, or its
+    worker stopped on the last attempt) fail with the job's error, in the caller's transaction."""
+    open_job = (select(Job.id).where(Job.baseline_id == Baseline.id, Job.status.in_(("queued", "running")))
+                .exists())
+    last_error = (select(Job.last_error).where(Job.baseline_id == Baseline.id).order_by(Job.id.desc())
+                  .limit(1).scalar_subquery())
+    session.execute(update(Baseline).where(Baseline.state == BUILDING, ~open_job)
+                    .values(state=FAILED, error=func.coalesce(last_error, "its build ended unfinished"))
+                    .execution_options(synchronize_session=False))

@@ -31,10 +31,22 @@ def ingest_upload(*, session: Session, settings: Settings, chunks: Iterable[byte
     Nothing is stored unless the bytes are a flight log of a known format (magic bytes, not the
     name), within the size limit, with a valid airframe name if one is given.
     """
+    name = given_airframe(airframe_name)  # refused before the body is read
+    return ingest_staged(session=session, settings=settings, staged=stage_upload(chunks, settings),
+                         filename=filename, airframe_name=name, uploader=uploader)
+
+
+def given_airframe(airframe_name: str | None) -> str | None:
+    """The airframe name given with an upload, cleaned; None when blank; InputError when refused."""
     name = airframe_name.strip() if airframe_name and airframe_name.strip() else None
-    if name is not None:
-        name = airframes.clean_name(name)  # refuse before reading the body
-    staged = stage_upload(chunks, settings)
+    return airframes.clean_name(name) if name is not None else None
+
+
+def ingest_staged(*, session: Session, settings: Settings, staged: StagedUpload, filename: str | None,
+                  airframe_name: str | None, uploader: str | None) -> Ingested:
+    """``ingest_upload`` of bytes already staged in ``tmp/`` (removed unless kept) with an airframe name
+    from ``given_airframe``."""
+    name = airframe_name
     try:
         begin_write(session)  # it reads (is it known?) and then writes: concurrent uploads must queue
         lock_blob(session, staged.sha256)  # and a deletion of the same bytes' log waits, or is waited for

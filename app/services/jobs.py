@@ -145,16 +145,14 @@ def release(*, session: Session, job_id: int, worker: str) -> bool:
 GAVE_UP = "the worker stopped responding on the last attempt"
 
 
-def give_up_expired(*, session: Session, now: datetime | None = None) -> list[int | None]:
+def give_up_expired(*, session: Session, now: datetime | None = None) -> int:
     """Fail jobs whose lease ran out after their last allowed attempt, so they stop being claimed, in
-    the caller's transaction; the baseline id of each (None for a log's analysis), for the caller to
-    fail those baselines in the same transaction."""
+    the caller's transaction; how many."""
     now = now or utcnow()
-    given_up = session.execute(
+    result = session.execute(
         update(Job)
         .where(Job.status == "running", Job.lease_until < now, Job.attempts >= Job.max_attempts)
         .values(status="failed", finished_at=now, lease_until=None, last_error=GAVE_UP)
-        .returning(Job.baseline_id)
         .execution_options(synchronize_session=False)
-    ).scalars().all()
-    return list(given_up)
+    )
+    return _rows(result)

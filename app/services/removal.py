@@ -6,14 +6,13 @@ finds neither the row nor the file and keeps its own, and a commit that fails pu
 
 from __future__ import annotations
 
-from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.config import Settings
 from app.db.engine import lock_blob
-from app.db.models import BaselineLog, FlightLog
+from app.db.models import FlightLog
 from app.errors import ConflictError, NotFoundError
-from app.services import audit
+from app.services import audit, baselines
 from app.store import blob_key, features_key, images_prefix, leaving_key, open_store, plots_key
 
 
@@ -23,9 +22,9 @@ def delete_log(*, session: Session, settings: Settings, log_id: int, actor: str 
     log = session.get(FlightLog, log_id)
     if log is None:
         raise NotFoundError(f"no log {log_id}")
-    used = session.scalar(select(BaselineLog.baseline_id).where(BaselineLog.log_id == log_id))
+    used = baselines.made_from(session, log_id)
     if used is not None:
-        raise ConflictError(f"baseline {used} was made from this log; set a new baseline first")
+        raise ConflictError(used)
     name, sha = log.original_name, log.sha256
     lock_blob(session, sha)
     audit.record(session=session, actor=actor, action="delete", target=f"log {log_id}",

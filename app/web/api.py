@@ -9,17 +9,16 @@ writing one once another connection (a worker) has committed.
 from __future__ import annotations
 
 import gzip
-from collections.abc import AsyncIterator, Iterator
 from datetime import datetime
 from functools import partial
 from typing import Annotated, Any
 from urllib.parse import quote
 
-from anyio import from_thread
 from fastapi import APIRouter, Depends, File, Form, Query, Request, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 from sqlalchemy.orm import Session
+from starlette.requests import ClientDisconnect
 
 from app.db.engine import begin_write
 from app.db.models import Baseline, FlightLog, MaintenanceEvent
@@ -37,7 +36,7 @@ from app.services import (
 )
 from app.services.history import PAGE_FLIGHTS, AirframeHistory, AirframeSummary, FlightEntry
 from app.services.log_search import LogFilter
-from app.storage import CHUNK_BYTES
+from app.storage import CHUNK_BYTES, stage_stream
 from app.store import blob_key, open_store
 from app.web.deps import Id, MaintainerDep, SessionDep, SettingsDep, ViewerDep, one_file
 from app.web.schemas import (
@@ -123,6 +122,9 @@ def _history(hist: AirframeHistory, summary: AirframeSummary) -> AirframeHistory
 
 # -- logs ----------------------------------------------------------------------------------------------
 
+FORM_TYPES = ("multipart/form-data", "application/x-www-form-urlencoded")
+
+
 def upload_log(request: Request, response: Response, session: SessionDep, settings: SettingsDep,
                principal: MaintainerDep,
                file: Annotated[UploadFile, File(description="a DataFlash .bin/.log, .tlog, .ulg or "
@@ -139,43 +141,29 @@ def upload_log(request: Request, response: Response, session: SessionDep, settin
 
 
 async def upload_log_raw(request: Request, response: Response, session: SessionDep, settings: SettingsDep,
-                          principal: MaintainerDep,
-                          filename: Annotated[str, Query(min_length=1, max_length=255,
-                                                         description="the file's name")],
-                          airframe: Annotated[str | None, Query(max_length=128, description="the airframe's "
-                                                                "name, for logs that name no board")] = None,
-                          ) -> Uploaded:
-    """``POST /api/v1/logs`` with the file as the whole request body (any content type) and its name in
-    the query: the body is hashed into place as it arrives, with no form to take apart and copy."""
-    body = _coalesced(request.stream())
-
-    async def next_chunk() -> bytes | None:
-        return await anext(body, None)
-
-    def chunks() -> Iterator[bytes]:
-        while (chunk := from_thread.run(next_chunk)) is not None:
-            yield chunk
+                         principal: MaintainerDep,
+                         filename: Annotated[str, Query(min_length=1, max_length=1024,
+                                                        description="the file's name")],
+                         airframe: Annotated[str | None, Query(max_length=128, description="the airframe's "
+                                                               "name, for logs that name no board")] = None,
+                         ) -> Uploaded:
+    """``POST /api/v1/logs`` with the file as the whole request body and its name in the query: the body
+    is hashed into place as it arrives, with no form to take apart and copy."""
+    if request.headers.get("content-type", "").startswith(FORM_TYPES):
+        raise InputError("this route takes the file itself as the body; send a form to POST /api/v1/logs")
+    name = ingest.given_airframe(airframe)  # refused before the body is read
+    await run_in_threadpool(session.rollback)  # no transaction is held while the body arrives
+    try:
+        staged = await stage_stream(request.stream(), settings)
+    except ClientDisconnect:
+        raise InputError("the upload stopped before its end; nothing was stored") from None
 
     def keep() -> Uploaded:
-        ingested = ingest.ingest_upload(session=session, settings=settings, chunks=chunks(),
-                                        filename=filename, airframe_name=airframe, uploader=principal.name)
+        ingested = ingest.ingest_staged(session=session, settings=settings, staged=staged, filename=filename,
+                                        airframe_name=name, uploader=principal.name)
         return _uploaded(request, response, session, ingested, airframe)
 
     return await run_in_threadpool(keep)
-
-
-async def _coalesced(stream: AsyncIterator[bytes]) -> AsyncIterator[bytes]:
-    """The body in pieces of about CHUNK_BYTES: one hop to the ingesting thread per piece, not per read."""
-    pending: list[bytes] = []
-    size = 0
-    async for piece in stream:
-        pending.append(piece)
-        size += len(piece)
-        if size >= CHUNK_BYTES:
-            yield b"".join(pending)
-            pending, size = [], 0
-    if size:
-        yield b"".join(pending)
 
 
 def _uploaded(request: Request, response: Response, session: Session, ingested: ingest.Ingested,

@@ -15,8 +15,9 @@ from app.analysis.document import baseline_dict
 from app.analysis.pipeline import build_baseline
 from app.config import Settings
 from app.db.models import Baseline, FlightLog, Job, utcnow
+from app.errors import ConflictError
 from app.logs import read_log
-from app.services import airframes, baselines, jobs, maintenance
+from app.services import airframes, baselines, jobs, maintenance, removal
 from app.store import blob_key, features_key
 from app.worker import run_worker
 from tests.conftest import realdata_path
@@ -67,6 +68,8 @@ def test_kept_features_make_the_baseline_at_once_and_a_worker_builds_it_from_the
     assert _queued(factory) == [("baseline", None, second.id, jobs.NEW_FLIGHT)]
     assert [(i, s, a) for i, s, a, _ in _states(factory)] == [(first.id, "ready", True),
                                                             (second.id, "building", False)]
+    with factory() as session, pytest.raises(ConflictError, match=f"baseline {second.id} is being built"):
+        removal.delete_log(session=session, settings=settings, log_id=good_2, actor="tests")
 
     assert run_worker(settings, max_jobs=1, idle_exit=True, factory=factory) == 1
     assert [(i, s, a) for i, s, a, _ in _states(factory)] == [(first.id, "ready", False),
@@ -131,6 +134,9 @@ def test_an_unreadable_log_fails_the_build_at_once_and_the_active_baseline_stays
     assert error is not None and error.startswith(f"log {good_2} cannot be a baseline: ")
     with factory() as session:
         assert session.scalars(select(Job.status).where(Job.baseline_id == broken.id)).all() == ["failed"]
+    with factory() as session:  # a baseline that was never made does not hold its flights
+        removal.delete_log(session=session, settings=settings, log_id=good_2, actor="tests")
+        session.commit()
 
 
 def test_a_merge_fails_a_baseline_still_being_built_on_the_airframe_it_removes(
@@ -170,3 +176,17 @@ def test_a_build_whose_worker_stopped_on_its_last_attempt_fails_its_baseline(
     time.sleep(0.05)
     assert run_worker(settings, idle_exit=True, factory=factory) == 0
     assert _states(factory) == [(building.id, "failed", False, jobs.GAVE_UP)]
+
+
+def test_a_newer_baseline_fails_one_still_being_built(factory: sessionmaker[Session],
+                                                      settings: Settings) -> None:
+    (good, good_2), airframe_id = analysed_flights(factory, settings, GOOD, GOOD_2)
+    _forget_features(settings, good)
+    older = _set(factory, settings, airframe_id, [good])
+    newer = _set(factory, settings, airframe_id, [good_2])  # its features are kept: made at once
+    assert (newer.state, newer.active) == ("ready", True)
+    assert _states(factory)[0] == (older.id, "failed", False,
+                                   f"replaced by baseline {newer.id} before it was built")
+    run_worker(settings, idle_exit=True, factory=factory)
+    assert [(i, s, a) for i, s, a, _ in _states(factory)] == [(older.id, "failed", False),
+                                                            (newer.id, "ready", True)]

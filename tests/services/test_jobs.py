@@ -157,8 +157,8 @@ def test_an_expired_last_attempt_is_given_up(factory: sessionmaker[Session]) -> 
     assert claim(factory, "a", lease_s=10) == last
     assert claim(factory, "a", lease_s=10) == spare
     with factory() as session:
-        assert jobs.give_up_expired(session=session, now=utcnow() + timedelta(seconds=5)) == []
-        assert jobs.give_up_expired(session=session, now=utcnow() + timedelta(seconds=11)) == [None]
+        assert jobs.give_up_expired(session=session, now=utcnow() + timedelta(seconds=5)) == 0
+        assert jobs.give_up_expired(session=session, now=utcnow() + timedelta(seconds=11)) == 1
         session.commit()
     job = load(factory, last)
     assert job.status == "failed" and job.last_error and "stopped responding" in job.last_error

@@ -4,8 +4,11 @@ the form upload keeps it, refused for the same reasons, and nothing stored when 
 from __future__ import annotations
 
 import hashlib
+import socket
+import time
 from collections.abc import Callable
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import httpx
 import pytest
@@ -63,3 +66,29 @@ def test_a_browser_session_needs_its_csrf_header(any_server: Server, browsers: B
     nothing_stored(any_server)
     answer = _raw(crew, data, headers={"x-csrf-token": page_csrf(crew), "accept": "application/json"})
     assert answer.status_code == 202, answer.text
+
+
+def test_a_form_sent_to_the_raw_route_is_refused(any_server: Server, sim_log: FileFactory) -> None:
+    with any_server.client(any_server.token("maintainer")) as client:
+        answer = client.post("/api/v1/logs/raw", params={"filename": "f.bin"},
+                             files={"file": ("f.bin", sim_log(duration_s=49.0, imu_rate_hz=25).read_bytes())})
+    assert "send a form to POST /api/v1/logs" in problem(answer, 400)
+    nothing_stored(any_server)
+
+
+def test_a_body_cut_off_midway_leaves_nothing(any_server: Server) -> None:
+    address, tmp = urlsplit(any_server.url), any_server.settings.tmp_dir
+    with socket.create_connection((address.hostname, address.port), timeout=5) as sock:
+        sock.sendall(f"POST /api/v1/logs/raw?filename=f.bin HTTP/1.1\r\nHost: x\r\nContent-Length: 4000000"
+                     f"\r\nAuthorization: Bearer {any_server.token('maintainer')}\r\n\r\n".encode()
+                     + b"\0" * 2_500_000)
+        _wait(lambda: any(tmp.glob("upload-*")))  # being staged, the rest awaited
+    _wait(lambda: not any(tmp.glob("upload-*")))  # the client is gone: so is what it sent
+    nothing_stored(any_server)
+
+
+def _wait(condition: Callable[[], bool]) -> None:
+    deadline = time.monotonic() + 10
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.02)
