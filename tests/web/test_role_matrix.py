@@ -32,7 +32,7 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/logs/{log_id}/plots"): "viewer", ("GET", "/api/v1/logs"): "viewer",
     ("PUT", "/api/v1/logs/{log_id}/airframe"): "maintainer",
     ("GET", "/upload"): "maintainer", ("POST", "/upload"): "maintainer",
-    ("POST", "/api/v1/logs"): "maintainer",
+    ("POST", "/api/v1/logs"): "maintainer", ("POST", "/api/v1/logs/raw"): "maintainer",
     ("DELETE", "/api/v1/logs/{log_id}"): "maintainer", ("POST", "/flights/{log_id}/delete"): "maintainer",
     ("POST", "/airframes/{airframe_id}/baseline"): "maintainer",
     ("POST", "/airframes/{airframe_id}/rename"): "maintainer",
