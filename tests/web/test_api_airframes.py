@@ -123,7 +123,8 @@ def test_the_openapi_document_describes_the_api(server: Server) -> None:
     with server.client(server.token("viewer")) as client:
         spec = client.get("/openapi.json").json()
     paths = spec["paths"]
-    assert {"/api/v1/logs", "/api/v1/logs/raw", "/api/v1/logs/{log_id}", "/api/v1/logs/{log_id}/snowflakes/{axis}.png",
+    assert {"/api/v1/logs", "/api/v1/logs/raw", "/api/v1/logs/{log_id}",
+            "/api/v1/logs/{log_id}/snowflakes/{axis}.png",
             "/api/v1/logs/{log_id}/file", "/api/v1/airframes", "/api/v1/airframes/{airframe_id}",
             "/api/v1/airframes/{airframe_id}/history", "/api/v1/airframes/{airframe_id}/baselines",
             "/api/v1/airframes/{airframe_id}/baselines/{baseline_id}",
