@@ -18,6 +18,7 @@ from sqlalchemy import func, select
 from app.db.engine import session_scope
 from app.db.models import Airframe, ApiToken, Baseline, FlightLog, Job, User
 from app.services import audit, baselines
+from app.store import features_key
 from tests.conftest import realdata_path
 from tests.web.conftest import PASSWORD, Server
 from tests.web.pages_support import (
@@ -419,3 +420,25 @@ def test_a_baseline_of_an_older_engine_fails_the_flight_once_and_says_what_to_do
     assert api["status"] == "failed" and api["error"] == error and api["analysis"] is None
     page = soup(crew.get(f"/airframes/{airframe_id}"))
     assert "built by engine 0.2" in text(page, "#stale-baseline") and not page.select("#thin-baseline")
+
+
+def test_a_baseline_built_from_the_logs_is_shown_being_built_then_active(
+        any_server: Server, browsers: Browsers, sim_log: Callable[..., Path]) -> None:
+    crew = logged_in(any_server, browsers, "maintainer")
+    assert upload_form(crew, ("healthy.bin", sim_log())).status_code == 303
+    assert run_jobs(any_server) == 1
+    with any_server.factory() as session:
+        log = session.scalars(select(FlightLog)).one()
+    (any_server.settings.data_dir / features_key(log.id)).unlink()  # its log must be read again
+    airframe = f"/airframes/{log.airframe_id}"
+    form = one(soup(crew.get(airframe)), "#baseline-form")
+    answer = crew.post(str(form["action"]), data={"log_ids": [str(log.id)], "csrf_token": csrf_of(form)})
+    assert answer.status_code == 303
+    page = soup(crew.get(airframe))
+    assert "is being built from the logs of 1 flight(s)" in text(page, ".flash-ok")
+    assert "is being built" in text(page, "#building-baseline") and one(page, "meta[http-equiv=refresh]")
+    assert text(one(page, "table.baselines tr[data-state=building]"), ".pending") == "being built"
+    assert run_jobs(any_server) == 2  # the build, then the flight scored against it
+    after = soup(crew.get(airframe))
+    assert not after.select("#building-baseline") and not after.select("meta[http-equiv=refresh]")
+    assert text(one(after, "table.baselines tr[data-state=ready]"), ".active-mark") == "active"
