@@ -114,13 +114,14 @@ def test_tls_ends_at_nginx_and_the_session_cookie_is_secure(proxy: Proxy) -> Non
         assert browser.get("/").status_code == 200
 
 
-def test_an_upload_streams_through_so_a_made_up_token_is_refused_at_once(proxy: Proxy) -> None:
+@pytest.mark.parametrize("target", [b"/api/v1/logs", b"/api/v1/logs/raw?filename=f.bin"])
+def test_an_upload_streams_through_so_a_made_up_token_is_refused_at_once(proxy: Proxy, target: bytes) -> None:
     context = ssl.create_default_context()
     context.check_hostname, context.verify_mode = False, ssl.CERT_NONE  # the test's self-signed one
     with socket.create_connection(("127.0.0.1", proxy.https_port), timeout=10) as raw, \
             context.wrap_socket(raw) as sock:
         started = time.monotonic()
-        sock.sendall(b"POST /api/v1/logs HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer x\r\n"
+        sock.sendall(b"POST " + target + b" HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer x\r\n"
                      b"Content-Type: multipart/form-data; boundary=b\r\n"
                      b"Content-Length: 1000000000\r\n\r\n" + b"\0" * 65536)
         status = sock.recv(4096).split(b"\r\n", 1)[0]
