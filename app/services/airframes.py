@@ -29,8 +29,10 @@ def clean_name(name: str) -> str:
     return text
 
 
-def get(*, session: Session, airframe_id: int) -> Airframe:
-    airframe = session.get(Airframe, airframe_id)
+def get(*, session: Session, airframe_id: int, lock: bool = False) -> Airframe:
+    """The airframe; with ``lock``, its row locked until the transaction ends (PostgreSQL: writes that
+    decide what its active baseline is take turns; SQLite has one writer at a time anyway)."""
+    airframe = session.get(Airframe, airframe_id, with_for_update=lock, populate_existing=lock)
     if airframe is None:
         raise NotFoundError(f"no airframe {airframe_id}")
     return airframe
@@ -111,7 +113,9 @@ def merge(*, session: Session, keep_id: int, drop_id: int, actor: str | None,
     flights are queued to be scored against the baseline they now fall under."""
     if keep_id == drop_id:
         raise InputError("an airframe cannot be merged into itself")
-    keep, drop = get(session=session, airframe_id=keep_id), get(session=session, airframe_id=drop_id)
+    # both rows locked first, as every write that decides an airframe's baselines takes its row first
+    keep = get(session=session, airframe_id=keep_id, lock=True)
+    drop = get(session=session, airframe_id=drop_id, lock=True)
     if keep.board_id and drop.board_id and keep.board_id != drop.board_id:
         raise ConflictError("the two airframes carry different flight controller boards")
     keep_has_active = session.scalar(

@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.analysis.pipeline import read_baseline
 from app.config import Settings
 from app.db.engine import begin_write
-from app.db.models import Baseline, BaselineLog, FlightLog, Job
+from app.db.models import Airframe, Baseline, BaselineLog, FlightLog, Job
 from app.errors import AnalysisError, InputError, NotFoundError
 from app.logs import FlightLog as ParsedLog
 from app.services import baselines, jobs
@@ -60,8 +60,10 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
         if not jobs.finish(session=session, job_id=job_id, worker=worker):
             session.rollback()
             return False
-        # locked: a merge or another baseline that fails this one meanwhile is waited for and seen
-        stored = session.get(Baseline, baseline_id, populate_existing=True, with_for_update=True)
+        stored = session.get(Baseline, baseline_id, populate_existing=True)
+        if stored is not None:  # its airframe's row first, then its own, in the order every writer takes
+            session.get(Airframe, stored.airframe_id, with_for_update=True)  # None: merged away meanwhile
+            session.refresh(stored, with_for_update=True)  # a merge or a newer baseline meanwhile is seen
         if engine is not None and stored is not None and stored.state == baselines.BUILDING:
             try:  # the flights as they are now: merged, or a propeller changed, while it was built
                 baselines.flights(session, stored.airframe_id, ids)

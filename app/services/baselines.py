@@ -25,8 +25,9 @@ READY, BUILDING, FAILED = "ready", "building", "failed"
 
 
 def flights(session: Session, airframe_id: int, ids: list[int]) -> tuple[Airframe, list[FlightLog]]:
-    """The airframe and the chosen flights of it, as stored now; NotFoundError or InputError otherwise."""
-    airframe = session.get(Airframe, airframe_id, populate_existing=True)
+    """The airframe (its row locked: a propeller change recorded meanwhile is waited for and seen) and
+    the chosen flights of it, as stored now; NotFoundError or InputError otherwise."""
+    airframe = session.get(Airframe, airframe_id, populate_existing=True, with_for_update=True)
     if airframe is None:
         raise NotFoundError(f"no airframe {airframe_id}")
     rows = list(session.scalars(select(FlightLog).where(FlightLog.id.in_(ids)).order_by(FlightLog.id)

@@ -38,7 +38,7 @@ def record(*, session: Session, airframe_id: int, kind: str, rotor: int | None, 
         raise InputError("the date of the work needs a time zone (e.g. 2026-12-20T09:30:00Z)")
     if when > now + CLOCK_SLACK:
         raise InputError("the work cannot be done in the future")
-    airframe = airframes.get(session=session, airframe_id=airframe_id)
+    airframe = airframes.get(session=session, airframe_id=airframe_id, lock=True)  # vs. a baseline set now
     event = MaintenanceEvent(airframe_id=airframe.id, kind=kind, rotor=rotor, note=note.strip(), done_at=when,
                              created_by=actor, created_at=now)
     if kind in CHANGES:

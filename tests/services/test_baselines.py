@@ -8,13 +8,14 @@ import time
 from datetime import timedelta
 
 import pytest
-from sqlalchemy import select, update
+from sqlalchemy import Engine, select, text, update
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis.document import baseline_dict
 from app.analysis.pipeline import build_baseline
 from app.config import Settings
-from app.db.models import Baseline, FlightLog, Job, utcnow
+from app.db.engine import begin_write
+from app.db.models import Baseline, FlightLog, Job, MaintenanceEvent, utcnow
 from app.errors import ConflictError
 from app.logs import read_log
 from app.services import airframes, baselines, jobs, maintenance, removal
@@ -190,3 +191,46 @@ def test_a_newer_baseline_fails_one_still_being_built(factory: sessionmaker[Sess
     run_worker(settings, idle_exit=True, factory=factory)
     assert [(i, s, a) for i, s, a, _ in _states(factory)] == [(older.id, "failed", False),
                                                             (newer.id, "ready", True)]
+
+
+def test_a_propeller_change_being_recorded_when_the_build_ends_is_waited_for(
+        engine: Engine, factory: sessionmaker[Session], settings: Settings) -> None:
+    (first, second), airframe_id = analysed_flights(factory, settings, GOOD, GOOD_2)
+    _forget_features(settings, first, second)
+    with factory() as session:  # the flights flew a day ago
+        for row in session.scalars(select(FlightLog)):
+            row.flown_at = utcnow() - timedelta(days=1)
+        session.commit()
+    building = _set(factory, settings, airframe_id, [first, second])
+    saved = block_blob(settings, factory, second)
+    worker = threading.Thread(target=run_worker, args=(settings,),
+                              kwargs={"max_jobs": 1, "idle_exit": True, "factory": factory})
+    worker.start()
+    crew = factory()
+    try:
+        wait_for(lambda: any(j.status == "running" for j in _jobs(factory)))
+        # a propeller change is being written, the airframe's row taken first as the service does,
+        # when the worker comes to store what it built
+        begin_write(crew)
+        airframes.get(session=crew, airframe_id=airframe_id, lock=True)
+        crew.add(MaintenanceEvent(airframe_id=airframe_id, kind="propeller", note="", created_by="tests"))
+        crew.flush()
+        feed_pipe(saved, saved.read_bytes())
+        if engine.dialect.name == "postgresql":  # the worker waits for the row
+            wait_for(lambda: _waiting_on_a_lock(engine))
+        else:  # the worker waits for the write lock (busy timeout 10 s); the build takes about 1 s
+            time.sleep(3)
+        crew.commit()
+    finally:
+        crew.close()
+        worker.join(60)
+    assert not worker.is_alive()
+    ((baseline_id, state, active, error),) = _states(factory)
+    assert (baseline_id, state, active) == (building.id, "failed", False)
+    assert error is not None and "was flown before the propeller change" in error
+
+
+def _waiting_on_a_lock(engine: Engine) -> bool:
+    with engine.connect() as conn:
+        return bool(conn.execute(text("SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock' "
+                                      "AND datname = current_database()")).scalar())
