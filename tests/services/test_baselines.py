@@ -88,15 +88,10 @@ def test_the_worker_reads_without_holding_a_transaction_and_checks_the_flights_a
         factory: sessionmaker[Session], settings: Settings) -> None:
     (first, second), airframe_id = analysed_flights(factory, settings, GOOD, GOOD_2)
     _forget_features(settings, first, second)
-    with factory() as session:  # the flights flew a day ago
-        for row in session.scalars(select(FlightLog)):
-            row.flown_at = utcnow() - timedelta(days=1)
-        session.commit()
+    _flown_a_day_ago(factory)
     building = _set(factory, settings, airframe_id, [first, second])
     saved = block_blob(settings, factory, second)  # the flights are read in id order: this one last
-    worker = threading.Thread(target=run_worker, args=(settings,),
-                              kwargs={"max_jobs": 1, "idle_exit": True, "factory": factory})
-    worker.start()
+    worker = _one_job_in_a_thread(settings, factory)
     try:
         wait_for(lambda: any(j.status == "running" for j in _jobs(factory)))
         # while the worker reads, a crew records a propeller change: a write that a transaction held
@@ -112,6 +107,20 @@ def test_the_worker_reads_without_holding_a_transaction_and_checks_the_flights_a
     assert (baseline_id, state, active) == (building.id, "failed", False)
     assert error is not None and error.startswith(f"log {first} was flown before the propeller change")
     assert _queued(factory) == []  # nothing is scored against a baseline that was not made
+
+
+def _flown_a_day_ago(factory: sessionmaker[Session]) -> None:
+    with factory() as session:
+        for row in session.scalars(select(FlightLog)):
+            row.flown_at = utcnow() - timedelta(days=1)
+        session.commit()
+
+
+def _one_job_in_a_thread(settings: Settings, factory: sessionmaker[Session]) -> threading.Thread:
+    worker = threading.Thread(target=run_worker, args=(settings,),
+                              kwargs={"max_jobs": 1, "idle_exit": True, "factory": factory})
+    worker.start()
+    return worker
 
 
 def _jobs(factory: sessionmaker[Session]) -> list[Job]:
@@ -197,15 +206,10 @@ def test_a_propeller_change_being_recorded_when_the_build_ends_is_waited_for(
         engine: Engine, factory: sessionmaker[Session], settings: Settings) -> None:
     (first, second), airframe_id = analysed_flights(factory, settings, GOOD, GOOD_2)
     _forget_features(settings, first, second)
-    with factory() as session:  # the flights flew a day ago
-        for row in session.scalars(select(FlightLog)):
-            row.flown_at = utcnow() - timedelta(days=1)
-        session.commit()
+    _flown_a_day_ago(factory)
     building = _set(factory, settings, airframe_id, [first, second])
     saved = block_blob(settings, factory, second)
-    worker = threading.Thread(target=run_worker, args=(settings,),
-                              kwargs={"max_jobs": 1, "idle_exit": True, "factory": factory})
-    worker.start()
+    worker = _one_job_in_a_thread(settings, factory)
     crew = factory()
     try:
         wait_for(lambda: any(j.status == "running" for j in _jobs(factory)))
