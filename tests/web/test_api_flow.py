@@ -241,7 +241,7 @@ def test_a_baseline_whose_features_are_gone_is_built_by_a_worker_and_followed_un
         page = client.get(f"/airframes/{airframe_id}")
         assert page.status_code == 200
         assert f"Baseline {building['id']} is being built" in page.text
-        assert '<meta http-equiv="refresh"' in page.text  # until it is built
+        assert '<meta name="reload-after-s"' in page.text  # until it is built
         assert _log(client, good)["status"] == "done"  # the flight's own status is untouched by the build
 
         assert run_jobs(any_server) == 2  # the build, then the flight scored against it
@@ -252,5 +252,5 @@ def test_a_baseline_whose_features_are_gone_is_built_by_a_worker_and_followed_un
         assert [(b["id"], b["state"], b["active"]) for b in history["baselines"]] == [
             (building["id"], "ready", True)]
         assert _log(client, good)["analysis"]["baseline"]["id"] == building["id"]
-        assert '<meta http-equiv="refresh"' not in client.get(f"/airframes/{airframe_id}").text
+        assert '<meta name="reload-after-s"' not in client.get(f"/airframes/{airframe_id}").text
         assert problem(client.get(f"/api/v1/airframes/{airframe_id + 1}/baselines/{building['id']}"), 404)

@@ -55,7 +55,7 @@ def test_a_baseline_set_on_the_page_flags_a_cut_prop(any_server: Server,
     uploaded = soup(crew.get("/uploads?ids=1,2"))
     assert [r["data-log-id"] for r in uploaded.select("table.flights tbody tr")] == ["1", "2"]
     assert {s["data-status"] for s in uploaded.select(".status")} == {"queued"}
-    assert one(uploaded, "meta[http-equiv=refresh]")
+    assert one(uploaded, "meta[name=reload-after-s]")
     assert run_jobs(any_server) == 2
 
     fleet = soup(crew.get("/"))
@@ -100,7 +100,7 @@ def test_a_baseline_set_on_the_page_flags_a_cut_prop(any_server: Server,
 
     cut_id = str(rows[cut.name]["data-log-id"])
     flight = soup(crew.get(f"/flights/{cut_id}"))
-    assert not flight.select("meta[http-equiv=refresh]")
+    assert not flight.select("meta[name=reload-after-s]")
     assert verdicts(flight, "#verdict h2") == ["suspect"] and text(flight, "#verdict .reason")
     figures = flight.select(".snowflakes figure")
     assert [f["data-axis"] for f in figures] == ["x", "y", "z"]
@@ -144,7 +144,8 @@ def test_the_upload_form_works_without_javascript(server: Server, browsers: Brow
     assert sent.status_code == 303 and sent.headers["location"] == "/flights/1"
     flight = soup(crew.get("/flights/1"))
     assert one(flight, ".summary .status")["data-status"] == "queued" and one(flight, "#pending")
-    assert one(flight, "meta[http-equiv=refresh]")["content"] == "5"
+    assert one(flight, "meta[name=reload-after-s]")["content"] == "5"
+    assert one(flight, "noscript meta[http-equiv=refresh]")["content"] == "5"  # without scripts
     assert text(flight, "#metadata dd.file") == "hover.bin"
 
     again = upload_form(crew, ("same.bin", log), ("notes.txt", NOT_A_LOG))
@@ -201,7 +202,7 @@ def test_a_failed_analysis_shows_its_error(server: Server, browsers: Browsers) -
     flight = soup(crew.get("/flights/1"))
     assert one(flight, ".summary .status")["data-status"] == "failed"
     assert "no DataFlash data messages" in text(flight, "#failure pre")
-    assert not flight.select("meta[http-equiv=refresh]") and not flight.select("#verdict")
+    assert not flight.select("meta[name=reload-after-s]") and not flight.select("#verdict")
 
 
 def test_names_from_the_database_render_as_text(server: Server, browsers: Browsers) -> None:
@@ -436,9 +437,9 @@ def test_a_baseline_built_from_the_logs_is_shown_being_built_then_active(
     assert answer.status_code == 303
     page = soup(crew.get(airframe))
     assert "is being built from the logs of 1 flight(s)" in text(page, ".flash-ok")
-    assert "is being built" in text(page, "#building-baseline") and one(page, "meta[http-equiv=refresh]")
+    assert "is being built" in text(page, "#building-baseline") and one(page, "meta[name=reload-after-s]")
     assert text(one(page, "table.baselines tr[data-state=building]"), ".pending") == "being built"
     assert run_jobs(any_server) == 2  # the build, then the flight scored against it
     after = soup(crew.get(airframe))
-    assert not after.select("#building-baseline") and not after.select("meta[http-equiv=refresh]")
+    assert not after.select("#building-baseline") and not after.select("meta[name=reload-after-s]")
     assert text(one(after, "table.baselines tr[data-state=ready]"), ".active-mark") == "active"
