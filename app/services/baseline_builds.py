@@ -36,7 +36,7 @@ def run_job(*, factory: sessionmaker[Session], settings: Settings, job_id: int, 
     """Build the baseline of a claimed job; False when the job was taken over meanwhile (nothing stored).
 
     PermanentJobError when a log cannot be read or the flights hold too little hover; other errors are
-    worth a retry. The worker marks the baseline failed when the job fails for good.
+    worth a retry. A job that fails for good leaves its baseline to ``baselines.fail_unfinished``.
     """
     with factory() as session:
         job = session.get(Job, job_id)

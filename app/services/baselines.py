@@ -6,7 +6,7 @@ background; the previous baseline stays in the history."""
 
 from __future__ import annotations
 
-from sqlalchemy import func, select, update
+from sqlalchemy import ColumnElement, func, select, update
 from sqlalchemy.orm import Session
 
 from app.analysis import ENGINE_VERSION
@@ -131,17 +131,18 @@ def activate(*, session: Session, settings: Settings, stored: Baseline, engine: 
 
 def fail(*, session: Session, baseline_id: int, error: str) -> None:
     """A building baseline that cannot be built, in the caller's transaction; the active one stays."""
-    session.execute(update(Baseline).where(Baseline.id == baseline_id, Baseline.state == BUILDING)
-                    .values(state=FAILED, error=error[:2000]))
+    _fail(session, Baseline.id == baseline_id, error)
 
 
 def fail_building(*, session: Session, airframe_id: int, error: str, besides: int | None = None) -> None:
     """Every baseline of the airframe still being built (but ``besides``) fails, in the caller's
     transaction."""
-    building = (Baseline.airframe_id == airframe_id) & (Baseline.state == BUILDING)
-    if besides is not None:
-        building &= Baseline.id != besides
-    session.execute(update(Baseline).where(building).values(state=FAILED, error=error[:2000]))
+    _fail(session, (Baseline.airframe_id == airframe_id) & (Baseline.id != (besides or 0)), error)
+
+
+def _fail(session: Session, which: ColumnElement[bool], error: str) -> None:
+    session.execute(update(Baseline).where(which, Baseline.state == BUILDING)
+                    .values(state=FAILED, error=error[:2000]))
 
 
 def fail_unfinished(*, session: Session) -> None:
