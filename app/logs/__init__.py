@@ -16,8 +16,8 @@ __all__ = ["AccelStream", "FlightLog", "Identity", "LogFormatError", "ModeInterv
 
 def read_log(path: str | Path) -> FlightLog:
     """Read any supported flight log. Raises LogFormatError with a one-line reason otherwise."""
-    # Readers are imported on first use: the MAVLink dialect and pyulog take longer to import than a
-    # DataFlash log takes to read.
+    # Readers are imported on first use: the MAVLink dialect takes longer to import than a DataFlash log
+    # takes to read, and every reader's modules add to a small log's start-up.
     path = str(path)
     kind = sniff(path)
     if kind == "dataflash-bin":

@@ -1,27 +1,25 @@
-"""PX4 ULog files (.ulg) read with pyulog into a FlightLog.
+"""PX4 ULog files (.ulg) into a FlightLog.
 
-pyulog is given only the topics used here (much faster on large logs). Its console output is swallowed and
-any exception it raises becomes a LogFormatError. Samples are then checked (``plausibility.clean``): times
-must increase within a topic, values must be finite and accelerations within +-32 g; whatever is dropped
-is counted in the warnings.
+Only the topics used here are decoded (``ulog_file``). Samples are then checked (``plausibility.clean``):
+times must increase within a topic, values must be finite and accelerations within +-32 g; whatever is
+dropped is counted in the warnings.
 """
 
 from __future__ import annotations
 
 import contextlib
-import io
 from datetime import UTC, datetime, timedelta
-from typing import Any, BinaryIO
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pyulog
 
 from app.errors import LogFormatError
 from app.logs.model import AccelStream, FlightLog, FloatArray, Identity, Interval, ModeInterval, Series
 from app.logs.modes import px4_mode_name
 from app.logs.plausibility import ACCEL_LIMIT_MPS2, clean
 from app.logs.timeline import seconds_since, state_runs
+from app.logs.ulog_file import ULogFile, read_ulog_file
 
 Data = dict[str, npt.NDArray[Any]]
 
@@ -30,71 +28,10 @@ TOPICS = (
     "vehicle_local_position", "vehicle_attitude", "actuator_outputs", "vehicle_gps_position", "sensor_gps",
 )
 ARMED = 2  # vehicle_status.arming_state
-# A ULog message is at most 3 + 65535 bytes, so keeping this much of a padding run never cuts one short.
-_PAD_KEEP = 3 + 0xFFFF
-_CHUNK = 1 << 20
 # MAV_TYPE parameter -> the vehicle names used for ArduPilot logs (modes.vehicle_from_firmware)
 _MAV_TYPES = {1: "plane", 2: "copter", 3: "copter", 4: "copter", 10: "rover", 12: "sub", 13: "copter",
               14: "copter", 15: "copter", 19: "vtol", 20: "vtol", 21: "vtol", 22: "vtol", 23: "vtol"}
 _RELEASE_TYPES = {0: "dev", 64: "alpha", 128: "beta", 192: "rc"}
-
-
-class _GuardedFile(io.BufferedReader):
-    """The file up to ``end`` (padding cut off: pyulog steps over it one byte per Python iteration, 12 s
-    for 16 MiB), failing instead of looping: pyulog 1.3 can seek back and re-read the same bytes forever
-    on corrupt definitions, and a clean parse needs fewer than one read per byte."""
-
-    def __init__(self, raw: io.FileIO, end: int) -> None:
-        super().__init__(raw, buffer_size=1 << 16)
-        self._end = end
-        self._pos = 0
-        self._reads_left = 4 * end + 1024
-
-    def seek(self, offset: int, whence: int = 0) -> int:
-        self._pos = super().seek(offset, whence)
-        return self._pos
-
-    def read(self, size: int | None = -1) -> bytes:
-        self._reads_left -= 1
-        if self._reads_left < 0:
-            raise LogFormatError("the parser made no progress (corrupt data)")
-        room = max(0, self._end - self._pos)
-        data = super().read(room if size is None or size < 0 or size > room else size)
-        self._pos += len(data)
-        return data
-
-
-def _data_end(fh: BinaryIO, size: int) -> int:
-    """Offset just past the data, before trailing padding (runs of 0x00 or 0xFF left by pre-allocation)."""
-    if not size:
-        return 0
-    fh.seek(size - 1)
-    pad = fh.read(1)
-    if pad not in (b"\x00", b"\xff"):
-        return size
-    end = size
-    while end > 0:
-        start = max(0, end - _CHUNK)
-        fh.seek(start)
-        kept = fh.read(end - start).rstrip(pad)
-        if kept:
-            return start + len(kept)
-        end = start
-    return 0
-
-
-def _parse(path: str) -> Any:
-    with open(path, "rb", buffering=0) as raw:
-        size = raw.seek(0, 2)
-        end = min(size, _data_end(raw, size) + _PAD_KEEP)
-        raw.seek(0)
-        sink = io.StringIO()
-        try:
-            with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-                return pyulog.ULog(_GuardedFile(raw, end), message_name_filter_list=list(TOPICS))
-        except Exception as err:  # pyulog raises anything from struct.error to MemoryError on bad bytes
-            reason = " ".join(str(err).split())[:200] or type(err).__name__
-            raise LogFormatError(f"not a readable ULog file: {reason}") from err
 
 
 def _quat_to_euler_deg(q: FloatArray) -> FloatArray:
@@ -131,15 +68,15 @@ def _text(info: dict[str, Any], key: str) -> str | None:
 class _Reader:
     """Samples of the topics, checked, on the log's time base; what was dropped goes to ``warnings``."""
 
-    def __init__(self, ulog: Any) -> None:
+    def __init__(self, ulog: ULogFile) -> None:
         self.ulog = ulog
-        self.start_us = int(ulog.start_timestamp)
+        self.start_us = ulog.start_us
         self.warnings: list[str] = []
         self.last_s = 0.0
 
     def topic(self, name: str) -> Data | None:
         """The data of the lowest instance of a topic."""
-        sets = [d for d in self.ulog.data_list if d.name == name]
+        sets = [d for d in self.ulog.topics if d.name == name]
         return min(sets, key=lambda d: d.multi_id).data if sets else None
 
     def samples(self, data: Data, label: str, fields: list[str], limit: float | None = None,
@@ -181,7 +118,7 @@ class _Reader:
 
     def accel(self) -> list[AccelStream]:
         streams = []
-        for d in self.ulog.data_list:
+        for d in self.ulog.topics:
             if d.name == "sensor_combined":
                 fields = [f"accelerometer_m_s2[{i}]" for i in range(3)]
             elif d.name == "sensor_accel":
@@ -265,20 +202,19 @@ def _identity(info: dict[str, Any], params: dict[str, float]) -> Identity:
     )
 
 
-def _messages(ulog: Any, start_us: int) -> list[tuple[float | None, str]]:
-    return [(round((int(m.timestamp) - start_us) / 1e6, 3) + 0.0, str(m.message).strip())
-            for m in ulog.logged_messages]
+def _messages(ulog: ULogFile) -> list[tuple[float | None, str]]:
+    return [(round((t_us - ulog.start_us) / 1e6, 3) + 0.0, text.strip()) for t_us, text in ulog.messages]
 
 
 def read_ulog(path: str) -> FlightLog:
     """A FlightLog from a PX4 ULog file. Raises LogFormatError when the file yields no data."""
-    ulog = _parse(path)
-    if not ulog.data_list:
+    ulog = read_ulog_file(path, TOPICS)
+    if not ulog.topics:
         raise LogFormatError("ULog file has no data for any topic propwatch reads")
     r = _Reader(ulog)
-    info: dict[str, Any] = dict(ulog.msg_info_dict)
+    info: dict[str, Any] = dict(ulog.info)
     params: dict[str, float] = {}
-    for key, value in [*ulog.initial_parameters.items(), *((k, v) for _, k, v in ulog.changed_parameters)]:
+    for key, value in [*ulog.initial_params.items(), *ulog.changed_params]:
         with contextlib.suppress(TypeError, ValueError):
             params[str(key)] = float(value)
 
@@ -305,11 +241,11 @@ def read_ulog(path: str) -> FlightLog:
                           attitude.columns)
     motors = r.motors()
     utc = r.utc_start()
-    if ulog.file_corruption:
-        r.warnings.append("file corruption detected: pyulog skipped damaged data")
-    if ulog.dropouts:
-        lost = sum(d.duration for d in ulog.dropouts) / 1000
-        r.warnings.append(f"{len(ulog.dropouts)} logging dropouts, {lost:.3f} s of data lost")
+    if ulog.corrupt:
+        r.warnings.append("file corruption detected: damaged data skipped")
+    if ulog.dropouts_ms:
+        lost = sum(ulog.dropouts_ms) / 1000
+        r.warnings.append(f"{len(ulog.dropouts_ms)} logging dropouts, {lost:.3f} s of data lost")
 
     duration = max(r.last_s, 0.0)
     modes = [] if nav is None else [
@@ -323,5 +259,5 @@ def read_ulog(path: str) -> FlightLog:
         path=path, format="ulog", start_us=r.start_us, duration_s=duration, identity=identity, accel=accel,
         modes=modes, armed=armed, throttle=throttle, altitude_m=altitude, climb_rate_mps=climb,
         velocity_ned_mps=velocity, ground_speed_mps=ground, attitude_deg=attitude, motors_pwm=motors,
-        params=params, messages=_messages(ulog, r.start_us), utc_start=utc, warnings=r.warnings,
+        params=params, messages=_messages(ulog), utc_start=utc, warnings=r.warnings,
     )

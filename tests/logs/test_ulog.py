@@ -7,7 +7,6 @@ import struct
 import time
 from datetime import UTC, datetime
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ import pyulog
 from app.errors import LogFormatError
 from app.logs.model import FlightLog
 from app.logs.ulog import _identity, _quat_to_euler_deg, _Reader, read_ulog
+from app.logs.ulog_file import Topic, ULogFile
 from tests.conftest import realdata_path
 
 FILES = ["ulog/13.ulg", "ulog/sample_log_small.ulg"]
@@ -209,10 +209,7 @@ def test_a_topic_of_only_bad_samples_is_absent_not_empty() -> None:
     bad = {"timestamp": np.arange(n, dtype=np.uint64) * 1000, "x": np.full(n, np.nan, np.float32),
            "y": np.zeros(n, np.float32), "z": np.zeros(n, np.float32)}
     good = {**bad, "x": np.zeros(n, np.float32)}
-    ulog = SimpleNamespace(start_timestamp=0, data_list=[
-        SimpleNamespace(name="sensor_accel", multi_id=0, data=bad),
-        SimpleNamespace(name="sensor_accel", multi_id=1, data=good),
-    ])
+    ulog = ULogFile(start_us=0, topics=[Topic("sensor_accel", 0, bad), Topic("sensor_accel", 1, good)])
     reader = _Reader(ulog)
     assert [(a.source, a.instance, len(a)) for a in reader.accel()] == [("sensor_accel", 1, n)]
     assert reader.warnings == ["sensor_accel[0]: dropped 50 samples not finite or beyond 314"]

@@ -1,0 +1,278 @@
+"""The messages of a PX4 ULog file (docs.px4.io, "ULog File Format"): topics as numpy columns, info,
+parameters, log text and dropouts.
+
+One Python step per message finds where each data message starts (ULog records carry no marker to scan
+for); the payloads of each wanted topic are then gathered and decoded by numpy at once. Fields are named
+as pyulog names them (``accel[0]``, ``esc[1].rpm``) and the checks on data messages are its checks. A
+message of unknown type is corruption: reading resumes after the next sync marker.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import mmap
+import struct
+from array import array
+from collections.abc import Collection
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from app.errors import LogFormatError
+
+MAGIC = b"ULog\x01\x12\x35"
+SYNC = b"\x2f\x73\x13\x20\x25\x0c\xbb\x12"
+_TYPES: dict[str, tuple[struct.Struct, str]] = {  # ULog type -> its struct, numpy type (bool, char as pyulog)
+    kind: (struct.Struct("<" + code), numpy_type) for kind, code, numpy_type in [
+        ("int8_t", "b", "i1"), ("uint8_t", "B", "u1"), ("int16_t", "h", "<i2"), ("uint16_t", "H", "<u2"),
+        ("int32_t", "i", "<i4"), ("uint32_t", "I", "<u4"), ("int64_t", "q", "<i8"), ("uint64_t", "Q", "<u8"),
+        ("float", "f", "<f4"), ("double", "d", "<f8"), ("bool", "?", "i1"), ("char", "c", "i1"),
+    ]
+}
+_KNOWN = frozenset(b"ABCDFILMOPQRS")
+_DATA, _ADD, _FORMAT, _INFO, _PARAM, _LOG, _TAGGED, _DROPOUT, _FLAGS = (ord(c) for c in "DAFIPLCOB")
+_NESTING = 8  # deeper nested types than any PX4 message: a format that names itself is corrupt
+_HEADER = struct.Struct("<HBH")  # msg_size, msg_type and, for a data message, its msg_id
+_MAX_PAYLOAD = 0xFFFF
+_MAX_UNKNOWN = 10000  # pyulog's bound: a message of unknown type longer than this is corruption
+_APPENDED = 1  # incompat_flags[0]: data appended after a crash, at the offsets the flag bits give
+Formats = dict[str, list[tuple[str, int, str]]]
+
+
+@dataclass
+class Topic:
+    name: str
+    multi_id: int
+    data: dict[str, npt.NDArray[Any]]
+
+
+@dataclass
+class ULogFile:
+    start_us: int
+    topics: list[Topic] = field(default_factory=list)
+    info: dict[str, Any] = field(default_factory=dict)
+    initial_params: dict[str, Any] = field(default_factory=dict)
+    changed_params: list[tuple[str, Any]] = field(default_factory=list)
+    messages: list[tuple[int, str]] = field(default_factory=list)  # (timestamp us, text) of each 'L'
+    dropouts_ms: list[int] = field(default_factory=list)
+    corrupt: bool = False
+
+
+@dataclass
+class _Subscription:
+    name: str
+    multi_id: int
+    added_at: int  # offset of its 'A' message: a msg_id added again is a new subscription, as in pyulog
+    dtype: np.dtype[Any]
+    max_size: int  # with the trailing padding the logger may leave off
+
+
+def _text(raw: bytes) -> str:
+    return raw.split(b"\0", 1)[0].decode("utf-8", "ignore")
+
+
+def _size(name: str, formats: Formats, depth: int = 0) -> int:
+    """Bytes of one message of ``name``, checked before its fields are listed: a damaged format can
+    declare arrays of millions."""
+    if depth > _NESTING:
+        raise KeyError(name)
+    size = 0
+    for kind, count, _ in formats[name]:
+        size += max(count, 1) * (_TYPES[kind][0].size if kind in _TYPES else _size(kind, formats, depth + 1))
+        if size > _MAX_PAYLOAD:
+            raise ValueError(f"{name} is larger than any ULog message")
+    return size
+
+
+def _flat_fields(name: str, formats: Formats, prefix: str = "") -> list[tuple[str, str]]:
+    """(field name, ULog type) of every scalar in ``name``, nested types and arrays flattened."""
+    out: list[tuple[str, str]] = []
+    for kind, count, fname in formats[name]:
+        names = [f"{prefix}{fname}[{i}]" for i in range(count)] if count else [prefix + fname]
+        for n in names:
+            if kind in _TYPES:
+                out.append((n, kind))
+            else:
+                out.extend(_flat_fields(kind, formats, n + "."))
+    return out
+
+
+def _format(body: str) -> tuple[str, list[tuple[str, int, str]]]:
+    name, _, spec = body.partition(":")
+    fields = []
+    for item in filter(None, spec.split(";")):
+        kind, fname = item.split(" ", 1)
+        count = 0
+        if "[" in kind:
+            kind, _, size = kind.partition("[")
+            count = int(size.rstrip("]"))
+            if not 0 <= count <= 0xFFFF:  # as pyulog
+                raise ValueError(f"array size {count}")
+        fields.append((kind, count, fname))
+    return name, fields
+
+
+def _subscription(name: str, multi_id: int, offset: int, formats: Formats) -> _Subscription:
+    size = _size(name, formats)
+    fields = _flat_fields(name, formats)
+    while fields and fields[-1][0].startswith("_padding"):  # the logger may leave trailing padding off
+        fields.pop()
+    dtype = np.dtype([(n, _TYPES[kind][1]) for n, kind in fields])
+    return _Subscription(name, multi_id, offset, dtype, size)
+
+
+def _value(body: bytes) -> tuple[str, Any]:
+    """Key and value of an info or parameter message."""
+    key_len = body[0]
+    kind, _, key = _text(body[1:1 + key_len]).partition(" ")
+    raw = body[1 + key_len:]
+    if kind.startswith("char["):
+        return key, _text(raw)
+    if kind not in _TYPES:
+        return key, raw  # as pyulog: arrays and unknown types as their bytes (none is read here)
+    return key, _TYPES[kind][0].unpack_from(raw)[0]
+
+
+class _Walk:
+    """One pass over the messages; data messages of wanted topics are only located here."""
+
+    def __init__(self, buf: mmap.mmap, wanted: Collection[str], log: ULogFile) -> None:
+        self.buf, self.wanted, self.log = buf, wanted, log
+        self.formats: Formats = {}
+        self.subs: dict[int, _Subscription] = {}
+        self.known_ids: set[int] = set()
+        self.data_at = array("q")  # 8 bytes a message, where a list would take 36
+        self.in_data = False  # past the definitions section: parameters from here on are changes
+
+    def run(self, start: int, end: int) -> None:
+        buf, header, data_at = self.buf, _HEADER.unpack_from, self.data_at
+        subs, known = self.subs, self.known_ids
+        pos = start
+        while pos + 5 <= end:
+            size, kind, msg_id = header(buf, pos)
+            nxt = pos + 3 + size
+            if nxt > end:
+                break  # cut off: the log ends inside this message
+            if kind == _DATA and size >= 2:
+                self.in_data = True
+                if msg_id in subs:
+                    data_at.append(pos)
+                elif msg_id not in known:
+                    self.log.corrupt = True
+            elif kind in _KNOWN and kind != _DATA:
+                self._other(kind, pos, buf[pos + 3:nxt])
+            elif kind and 0 < size <= _MAX_UNKNOWN and kind != _DATA:
+                pass  # a message type newer than this reader: skipped, as the format asks
+            elif self._padding_from(pos, end):
+                break
+            else:
+                self.log.corrupt = True
+                found = buf.find(SYNC, pos + 1, end)
+                if found < 0:
+                    break
+                nxt = found + len(SYNC)
+            pos = nxt
+
+    def _padding_from(self, pos: int, end: int) -> bool:
+        """Whether only fill bytes (0x00 or 0xff, as left by pre-allocation) remain."""
+        fill = self.buf[pos:pos + 1]
+        if fill not in (b"\0", b"\xff"):
+            return False
+        step = 64  # a corrupt stretch is told from fill in its first bytes, without copying the rest
+        while pos < end:
+            if self.buf[pos:min(end, pos + step)].strip(fill):
+                return False
+            pos, step = pos + step, 1 << 20
+        return True
+
+    def _other(self, kind: int, pos: int, body: bytes) -> None:
+        log = self.log
+        if kind in (_ADD, _LOG, _TAGGED):
+            self.in_data = True
+        try:
+            if kind == _ADD:
+                msg_id, name = int.from_bytes(body[1:3], "little"), _text(body[3:])
+                self.known_ids.add(msg_id)
+                self.subs.pop(msg_id, None)
+                if name in self.wanted:  # the others' formats are never looked at
+                    self.subs[msg_id] = _subscription(name, body[0], pos, self.formats)
+            elif kind == _FORMAT:
+                name, fields = _format(_text(body))
+                self.formats[name] = fields
+            elif kind == _INFO:
+                key, value = _value(body)
+                log.info[key] = value
+            elif kind == _PARAM:
+                key, value = _value(body)
+                if self.in_data:
+                    log.changed_params.append((key, value))
+                else:
+                    log.initial_params[key] = value
+            elif kind == _LOG:
+                log.messages.append((int.from_bytes(body[1:9], "little"), _text(body[9:])))
+            elif kind == _DROPOUT:
+                log.dropouts_ms.append(int.from_bytes(body[:2], "little"))
+        except (KeyError, ValueError, IndexError, struct.error, TypeError):
+            log.corrupt = True  # a damaged definition: its topic is left out
+
+    def topics(self) -> list[Topic]:
+        at = np.frombuffer(self.data_at, dtype=np.int64) if self.data_at else np.zeros(0, np.int64)
+        u8 = np.frombuffer(self.buf, dtype=np.uint8)
+        ids = u8[at + 3].astype(np.int64) | u8[at + 4].astype(np.int64) << 8
+        sizes = (u8[at].astype(np.int64) | u8[at + 1].astype(np.int64) << 8) - 2
+        out = []
+        for msg_id, sub in self.subs.items():
+            mine = (ids == msg_id) & (at > sub.added_at)
+            itemsize = sub.dtype.itemsize
+            fits = mine & (sizes >= itemsize) & (sizes <= sub.max_size)
+            if (fits != mine).any():
+                self.log.corrupt = True  # pyulog's check: a payload of another size is not this topic's
+            starts = at[fits] + 5
+            if not starts.size or not itemsize:
+                continue
+            rows = np.lib.stride_tricks.sliding_window_view(u8, itemsize)[starts]
+            table = rows.view(sub.dtype).reshape(-1)
+            out.append(Topic(sub.name, sub.multi_id, {n: table[n] for n in sub.dtype.names or ()}))
+        del u8
+        return out
+
+
+def _appended(buf: mmap.mmap) -> list[int]:
+    """Offsets of data appended after a crash. LogFormatError for a log that says it cannot be read
+    without a feature this reader lacks (an unknown incompatible flag)."""
+    size, kind = struct.unpack_from("<HB", buf, 16) if len(buf) >= 19 else (0, 0)
+    if kind != _FLAGS or size < 40 or len(buf) < 19 + 40:
+        return []
+    incompat = buf[19 + 8:19 + 16]
+    if incompat[0] & ~_APPENDED or any(incompat[1:]):
+        raise LogFormatError("not a readable ULog file: it sets an incompatible flag this reader lacks")
+    if not incompat[0] & _APPENDED:
+        return []
+    return [o for o in struct.unpack_from("<3Q", buf, 19 + 16) if o]
+
+
+def read_ulog_file(path: str, wanted: Collection[str]) -> ULogFile:
+    """The wanted topics and the rest of what the file says. LogFormatError when it is not ULog."""
+    with open(path, "rb") as fh:
+        size = fh.seek(0, 2)
+        if size < 16:
+            raise LogFormatError("not a readable ULog file: shorter than its 16-byte header")
+        buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        try:
+            if buf[:7] != MAGIC:
+                raise LogFormatError("not a readable ULog file: no ULog header")
+            log = ULogFile(start_us=int.from_bytes(buf[8:16], "little"))
+            walk = _Walk(buf, frozenset(wanted), log)
+            # data appended after a crash starts at offsets the first message (flag bits) gives: the
+            # part before each may end inside a message, so each part is walked from its own start
+            bounds = [16, *sorted(o for o in _appended(buf) if 16 < o < size), size]
+            for start, end in itertools.pairwise(bounds):
+                walk.run(start, end)
+            log.topics = walk.topics()
+            return log
+        finally:
+            with contextlib.suppress(BufferError):  # a view still held by an error's traceback: the map
+                buf.close()  # closes when that is collected, and the error itself is what is raised
