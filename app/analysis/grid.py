@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import numpy.typing as npt
 
 from app.logs.model import Series
+from app.numeric import median, nanmedian_rows
 
 F64 = npt.NDArray[np.float64]
 GRID_HZ = 10.0
@@ -39,15 +38,13 @@ def rolling_median(x: F64, width: int, step: int) -> F64:
     from the nearest: a trim changes over seconds, and a median per grid point would cost more than
     the rest of the analysis."""
     if x.size < width or width < 2:
-        return np.full_like(x, np.nanmedian(x) if x.size else np.nan)
+        return np.full_like(x, nanmedian_rows(x[None])[0] if x.size else np.nan)
     windows = np.lib.stride_tricks.sliding_window_view(x, width)[:: max(step, 1)]
     gaps = np.isnan(windows).any(axis=1)
-    middle = np.median(windows, axis=1)  # nanmedian only where needed: it is many times slower
+    middle = median(windows, axis=1)  # nanmedian only where needed: it is many times slower
     if gaps.any():
-        with warnings.catch_warnings():
-            # A window before the first or after the last sample holds only NaN; its trim stays NaN and fails.
-            warnings.simplefilter("ignore", RuntimeWarning)
-            middle[gaps] = np.nanmedian(windows[gaps], axis=1)
+        # A window before the first or after the last sample holds only NaN; its trim stays NaN and fails.
+        middle[gaps] = nanmedian_rows(windows[gaps])
     nearest = np.rint((np.arange(x.size) - width // 2) / max(step, 1)).astype(np.intp)
     out: F64 = middle[np.clip(nearest, 0, middle.size - 1)]
     return out

@@ -13,6 +13,8 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from app.numeric import median
+
 FloatArray = npt.NDArray[np.float64]
 Float32Array = npt.NDArray[np.float32]
 LogFormat = Literal["dataflash-bin", "dataflash-text", "tlog", "ulog", "imu-csv"]
@@ -22,7 +24,7 @@ def median_rate_hz(t_s: FloatArray) -> float:
     """Sample rate from the median spacing of increasing times; 0.0 with fewer than two samples."""
     if t_s.size < 2:
         return 0.0
-    dt = float(np.median(np.diff(t_s)))
+    dt = float(median(np.diff(t_s)))
     return 1.0 / dt if dt > 0 else 0.0
 
 
