@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from collections.abc import Sequence
@@ -20,7 +19,12 @@ def _inspect(args: argparse.Namespace) -> int:
     from app.inspect import format_text, inspect_log
 
     report = inspect_log(args.log)
-    print(json.dumps(report, indent=2, allow_nan=False) if args.json else format_text(report))
+    if args.json:
+        import json  # here: a tenth of what starting the command imports besides numpy
+
+        print(json.dumps(report, indent=2, allow_nan=False))
+    else:
+        print(format_text(report))
     return EXIT_OK
 
 
@@ -39,6 +43,8 @@ def _analyze(args: argparse.Namespace) -> int:
             raise AnalysisError(f"cannot write PNGs into {args.png_dir}: {err.strerror}") from None
     report = analysis_report(baseline, outcomes)
     if args.json:
+        import json
+
         print(json.dumps(report, indent=2, allow_nan=False))
     else:
         print(format_text(report, [o.reason for o in outcomes]))

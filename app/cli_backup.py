@@ -6,7 +6,6 @@ while the service runs, that copy put back into a new installation, and whether 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from app.cli_service import load_settings, open_engine, require_schema, service_command
@@ -61,6 +60,8 @@ def _check(args: argparse.Namespace) -> int:
     finally:
         engine.dispose()
     if args.json:
+        import json
+
         print(json.dumps(report.to_dict(), indent=2))
     else:
         for line in report.rows_without_files:

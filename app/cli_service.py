@@ -1,24 +1,18 @@
 """The service commands of ``propwatch``: migrate, worker, serve, user create, token create.
 
-SQLAlchemy, the services and the web app are imported when one of these runs, so that ``inspect`` and
-``analyze`` start without them. Bad PROPWATCH_ settings exit 2; a database that cannot be used exits 1.
+SQLAlchemy, the services, the web app and process handling are imported when one of these runs, so that
+``inspect`` and ``analyze`` start without them. Bad PROPWATCH_ settings exit 2; a database that cannot be
+used exits 1.
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
-import getpass
-import logging
 import os
-import signal
-import subprocess
 import sys
-import tempfile
-import threading
-import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Any
 
 from app.errors import InputError, PropwatchError
 from app.runtime import freeze_heap
@@ -31,9 +25,6 @@ if TYPE_CHECKING:
 
 ROLES = ("viewer", "maintainer", "admin")  # app.db.models.ROLES, named here without importing SQLAlchemy
 ACTOR = "cli"
-SUPERVISE_S = 2.0
-PARENT_POLL_S = 1.0
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
 Command = Callable[[argparse.Namespace], int]
 
 
@@ -102,6 +93,8 @@ def require_schema(engine: Engine) -> None:
 
 
 def _log_to_stderr() -> None:
+    import logging
+
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
 
 
@@ -118,35 +111,14 @@ def _migrate(_args: argparse.Namespace) -> int:
     return 0
 
 
-def _stop_with_parent(parent: int, stop: threading.Event) -> None:
-    """A worker that ``serve`` started stops when ``serve`` is gone, killed too: on Linux the kernel sends
-    it SIGTERM when its parent dies (PR_SET_PDEATHSIG); everywhere, and for a parent that died before
-    that was set, a thread sees that the parent changed."""
-    log = logging.getLogger("app.worker")
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        try:
-            prctl = ctypes.CDLL(None, use_errno=True).prctl
-            prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-        except (OSError, AttributeError):
-            pass  # no prctl here: the thread below does it
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            if stop.wait(PARENT_POLL_S):
-                return
-        log.info("the serve process %d is gone: stopping", parent)
-        stop.set()
-
-    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
-
-
 @service_command
 def _worker(args: argparse.Namespace) -> int:
+    import threading
+
     from app.db.engine import session_factory
     from app.store import open_store
     from app.worker import GRACE_S, run_worker, stop_on_signals
+    from app.worker_processes import stop_with_parent
 
     settings = load_settings()
     engine = open_engine(settings)
@@ -156,7 +128,7 @@ def _worker(args: argparse.Namespace) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
     if args.parent is not None:
-        _stop_with_parent(args.parent, stop)
+        stop_with_parent(args.parent, stop)
     grace_s = GRACE_S if args.grace is None else args.grace
     if settings.worker_nice:
         os.nice(settings.worker_nice)
@@ -170,6 +142,8 @@ def _read_password(from_stdin: bool) -> str:
     """From stdin's first line, or typed twice at a prompt; never a default."""
     if from_stdin:
         return sys.stdin.readline().rstrip("\r\n")
+    import getpass
+
     password = getpass.getpass("password: ")
     if getpass.getpass("password again: ") != password:
         raise InputError("the two passwords differ")
@@ -207,54 +181,12 @@ def _token_create(args: argparse.Namespace) -> int:
     return 0
 
 
-def _start_worker(settings: Settings) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "PROPWATCH_DATA_DIR": str(settings.data_dir.resolve()),
-           "PROPWATCH_DATABASE_URL": settings.db_url}
-    return subprocess.Popen([sys.executable, "-m", "app.cli", "worker", "--parent", str(os.getpid())],
-                            env=env)
-
-
-def _stop_workers(workers: list[subprocess.Popen[bytes]]) -> None:
-    """SIGTERM, time to finish or release their jobs, then SIGKILL."""
-    from app.worker import GRACE_S
-
-    for proc in workers:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-    deadline = time.monotonic() + GRACE_S + 5
-    for proc in workers:
-        try:
-            proc.wait(timeout=max(0.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
-def _supervise(workers: list[subprocess.Popen[bytes]], settings: Settings, stop: threading.Event) -> None:
-    """Start a worker again when one exits while the server runs (its job is released by its lease), and
-    every PROPWATCH_TMP_SWEEP_S remove what died processes left in tmp/, not only at the next start."""
-    from app.storage import sweep_tmp
-
-    log = logging.getLogger("app.serve")
-    swept_at = time.monotonic()
-    while not stop.wait(min(SUPERVISE_S, settings.tmp_sweep_s)):
-        for i, proc in enumerate(workers):
-            if proc.poll() is not None and not stop.is_set():
-                log.warning("worker %d (pid %d) exited with %s; starting another", i, proc.pid,
-                            proc.returncode)
-                workers[i] = _start_worker(settings)
-        if time.monotonic() - swept_at >= settings.tmp_sweep_s:
-            swept_at = time.monotonic()
-            if removed := sweep_tmp(settings):
-                log.info("removed %d unfinished upload(s) or deletion(s) from %s", removed, settings.tmp_dir)
-
-
-def _exit_on_sigterm(_signum: int, _frame: object) -> NoReturn:
-    raise SystemExit(0)
-
-
 @service_command
 def _serve(args: argparse.Namespace) -> int:
+    import logging
+    import tempfile
+    import threading
+
     import uvicorn
 
     from app.db.engine import session_factory
@@ -265,6 +197,7 @@ def _serve(args: argparse.Namespace) -> int:
     from app.web import processes as web_processes
     from app.web.app import create_app
     from app.web.protocol import bounded_headers
+    from app.worker_processes import exit_on_sigterm, start_worker, stop_workers, supervise
 
     settings = load_settings(**({"demo": True} if args.demo else {}))
     try:
@@ -289,12 +222,11 @@ def _serve(args: argparse.Namespace) -> int:
             print("demo data seeded before: log in with the demo login printed then")
     host = f"[{args.host}]" if ":" in args.host else args.host
     print(f"propwatch: serving on http://{host}:{args.port}/", flush=True)
-    workers = [_start_worker(settings) for _ in range(args.workers)]
+    workers = [start_worker(settings) for _ in range(args.workers)]
     stop = threading.Event()
-    threading.Thread(target=_supervise, args=(workers, settings, stop), daemon=True).start()
+    supervise(workers, settings, stop)
     processes = args.web_processes or settings.web_processes
-    # uvicorn shuts down on SIGTERM, then raises it again: this makes that an exit that stops the workers
-    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    exit_on_sigterm()
     try:
         if processes > 1:
             engine.dispose()  # each web process opens its own
@@ -311,7 +243,7 @@ def _serve(args: argparse.Namespace) -> int:
         pass
     finally:
         stop.set()
-        _stop_workers(workers)
+        stop_workers(workers)
     return 0
 
 

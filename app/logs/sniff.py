@@ -6,7 +6,6 @@ import struct
 
 from app.errors import LogFormatError
 from app.logs.files import read_bytes
-from app.logs.imu_csv import csv_header, imu_columns
 from app.logs.model import LogFormat
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -70,6 +69,8 @@ def sniff(path: str) -> LogFormat:
             raise LogFormatError(f"not a flight log: the file is {what}")
     if not head.strip(b"\0"):
         raise LogFormatError("not a flight log: the file holds only zero bytes")
+    from app.logs.imu_csv import csv_header, imu_columns  # only files no other reader takes pay for it
+
     header = csv_header(text)
     if header is not None:
         imu_columns(header)  # LogFormatError naming what the CSV lacks
