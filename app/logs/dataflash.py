@@ -108,7 +108,7 @@ class DataFlashLog:
         notes: list[str] = []
         if pos.size:
             rows = self.mapped.gather(pos, FMT_DTYPE)
-            for p, rec in zip(pos.tolist(), rows, strict=True):
+            for p, rec in zip(pos.tolist(), rows.tolist(), strict=True):
                 fmt, why = parse_fmt(rec, p)
                 if fmt is not None and fmt.type_id != FMT_TYPE:
                     formats.append(fmt)

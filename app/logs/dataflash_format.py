@@ -37,6 +37,10 @@ FORMAT_CHARS: dict[str, tuple[str, float | None]] = {
     "Q": ("<u8", None),
 }
 
+_SIZES = {c: np.dtype(t).itemsize for c, (t, _) in FORMAT_CHARS.items()}
+# a FMT record as FMT_DTYPE's row (``tolist``): head, msg, Type, Length, Name, Format, Columns
+FmtRecord = tuple[bytes, int, int, int, bytes, bytes, bytes]
+
 FMT_DTYPE = np.dtype(
     [("head", "S2"), ("msg", "u1"), ("Type", "u1"), ("Length", "u1"),
      ("Name", "S4"), ("Format", "S16"), ("Columns", "S64")]
@@ -73,24 +77,24 @@ def _ascii(raw: bytes) -> str | None:
     return text.decode("ascii")
 
 
-def parse_fmt(record: np.void, position: int) -> tuple[MessageFormat | None, str | None]:
+def parse_fmt(record: FmtRecord, position: int) -> tuple[MessageFormat | None, str | None]:
     """A MessageFormat from one FMT record, or the reason it is unusable."""
-    name = _ascii(bytes(record["Name"]))
-    fmt = bytes(record["Format"]).split(b"\0", 1)[0].decode("latin-1")
+    _, _, type_id, declared, raw_name, raw_format, raw_columns = record
+    name = _ascii(raw_name)
+    fmt = raw_format.split(b"\0", 1)[0].decode("latin-1")
     if name is None or not name.isidentifier():
         return None, None  # not an FMT at all: a false header inside some payload
-    cols_text = _ascii(bytes(record["Columns"])) or ""
+    cols_text = _ascii(raw_columns) or ""
     columns = tuple(cols_text.split(",")) if cols_text else ()
     bad = sorted({c for c in fmt if c not in FORMAT_CHARS})
     if bad:
         return None, f"FMT of {name} has unknown format character(s) {''.join(bad)!r}"
-    declared = int(record["Length"])
-    length = 3 + sum(np.dtype(FORMAT_CHARS[c][0]).itemsize for c in fmt)
+    length = 3 + sum(_SIZES[c] for c in fmt)
     if declared != length:
         return None, f"FMT of {name} declares length {declared} but format {fmt!r} needs {length}"
     if len(columns) != len(fmt) or len(set(columns)) != len(columns):
         return None, f"FMT of {name} has {len(columns)} column names for {len(fmt)} fields"
-    return MessageFormat(int(record["Type"]), name, fmt, columns, length, position), None
+    return MessageFormat(type_id, name, fmt, columns, length, position), None
 
 
 def fmt_of_fmt() -> MessageFormat:
