@@ -32,6 +32,9 @@ COPY app ./app
 COPY migrations ./migrations
 COPY templates ./templates
 COPY static ./static
+# Bytecode now: the runtime user cannot write __pycache__ into /app, so every process (each worker
+# started, each CLI command) would compile every module again.
+RUN python -m compileall -q app migrations
 USER 10001:10001
 VOLUME ["/data"]
 EXPOSE 8000

@@ -4,7 +4,10 @@
     python bench/startup.py [LOG...] [--runs N]
 
 Without LOG: a 2.1 MB DataFlash log and two .ulg of ../shared/realdata. Every run is a fresh process,
-timed from start to exit (interpreter start and imports included); medians of N. Prints Markdown.
+timed from start to exit (interpreter start and imports included); the two commands alternate run by run;
+medians of N. Prints Markdown. app/ is compiled to bytecode first, as an installed copy is (pip compiles
+at install, the image at build): with PYTHONDONTWRITEBYTECODE set, as on the CI machines, every run would
+otherwise compile propwatch's modules again while pymavlink and pyulog load theirs compiled.
 """
 
 from __future__ import annotations
@@ -37,13 +40,15 @@ ULog(sys.argv[1])
 """
 
 
-def _seconds(command: list[str], runs: int) -> float:
-    times = []
+def _seconds(commands: list[list[str]], runs: int) -> list[float]:
+    times: list[list[float]] = [[] for _ in commands]
     for _ in range(runs):
-        started = time.perf_counter()
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
-        times.append(time.perf_counter() - started)
-    return statistics.median(times)
+        for command, kept in zip(commands, times, strict=True):
+            started = time.perf_counter()
+            subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           cwd=ROOT)
+            kept.append(time.perf_counter() - started)
+    return [statistics.median(t) for t in times]
 
 
 def main() -> None:
@@ -54,13 +59,13 @@ def main() -> None:
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
     print("| log | MB | propwatch inspect, s | other reader | its whole process, s | ratio |")
     print("|---|---:|---:|---|---:|---:|")
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "app")], check=True)
     for log in args.logs or DEFAULT_LOGS:
-        ours = _seconds([sys.executable, "-m", "app.cli", "inspect", str(log)], args.runs)
         if log.suffix.lower() == ".ulg":
-            name, theirs = "pyulog ULog()", _seconds([sys.executable, "-c", PYULOG, str(log)], args.runs)
+            name, other = "pyulog ULog()", [sys.executable, "-c", PYULOG, str(log)]
         else:
-            name = "pymavlink recv_match"
-            theirs = _seconds([sys.executable, "-c", PYMAVLINK, str(log), TYPES], args.runs)
+            name, other = "pymavlink recv_match", [sys.executable, "-c", PYMAVLINK, str(log), TYPES]
+        ours, theirs = _seconds([[sys.executable, "-m", "app.cli", "inspect", str(log)], other], args.runs)
         print(f"| {log.name} | {log.stat().st_size / 1e6:.1f} | {ours:.3f} | {name} | {theirs:.3f} | "
               f"{theirs / ours:.2f}× |")
 
