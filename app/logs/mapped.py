@@ -25,7 +25,7 @@ class MappedFile:
     def __init__(self, data: U8, mapping: mmap.mmap | None = None) -> None:
         self.data = data
         self.size = int(data.size)
-        self._mapping = mapping
+        self.mapping = mapping
 
     @classmethod
     def open(cls, path: str | Path) -> MappedFile:
@@ -37,12 +37,12 @@ class MappedFile:
 
     def release(self, start: int, end: int) -> None:
         """Drop the whole pages inside ``[start, end)`` from this process's resident memory."""
-        if self._mapping is None:
+        if self.mapping is None:
             return
         first = -(-start // mmap.PAGESIZE) * mmap.PAGESIZE
         last = end // mmap.PAGESIZE * mmap.PAGESIZE if end < self.size else self.size
         if last > first:
-            self._mapping.madvise(mmap.MADV_DONTNEED, first, last - first)
+            self.mapping.madvise(mmap.MADV_DONTNEED, first, last - first)
 
     def chunks(self, overlap: int) -> Iterator[tuple[int, U8]]:
         """Consecutive views of the file, each extended by ``overlap`` bytes into the next."""

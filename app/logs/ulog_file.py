@@ -9,7 +9,6 @@ message of unknown type is corruption: reading resumes after the next sync marke
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import mmap
 import struct
@@ -22,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.errors import LogFormatError
+from app.logs.mapped import BLOCK_BYTES, MappedFile
 
 MAGIC = b"ULog\x01\x12\x35"
 SYNC = b"\x2f\x73\x13\x20\x25\x0c\xbb\x12"
@@ -36,6 +36,7 @@ _KNOWN = frozenset(b"ABCDFILMOPQRS")
 _DATA, _ADD, _FORMAT, _INFO, _PARAM, _LOG, _TAGGED, _DROPOUT, _FLAGS = (ord(c) for c in "DAFIPLCOB")
 _NESTING = 8  # deeper nested types than any PX4 message: a format that names itself is corrupt
 _HEADER = struct.Struct("<HBH")  # msg_size, msg_type and, for a data message, its msg_id
+_SIZE = np.dtype([("size", "<u2")])
 _MAX_PAYLOAD = 0xFFFF
 _MAX_UNKNOWN = 10000  # pyulog's bound: a message of unknown type longer than this is corruption
 _APPENDED = 1  # incompat_flags[0]: data appended after a crash, at the offsets the flag bits give
@@ -65,9 +66,11 @@ class ULogFile:
 class _Subscription:
     name: str
     multi_id: int
-    added_at: int  # offset of its 'A' message: a msg_id added again is a new subscription, as in pyulog
     dtype: np.dtype[Any]
     max_size: int  # with the trailing padding the logger may leave off
+    # offsets of its data messages, 8 bytes each where a list would take 36; a msg_id added again is a
+    # new subscription, as in pyulog
+    at: array[int] = field(default_factory=lambda: array("q"))
 
 
 def _text(raw: bytes) -> str:
@@ -115,13 +118,13 @@ def _format(body: str) -> tuple[str, list[tuple[str, int, str]]]:
     return name, fields
 
 
-def _subscription(name: str, multi_id: int, offset: int, formats: Formats) -> _Subscription:
+def _subscription(name: str, multi_id: int, formats: Formats) -> _Subscription:
     size = _size(name, formats)
     fields = _flat_fields(name, formats)
     while fields and fields[-1][0].startswith("_padding"):  # the logger may leave trailing padding off
         fields.pop()
     dtype = np.dtype([(n, _TYPES[kind][1]) for n, kind in fields])
-    return _Subscription(name, multi_id, offset, dtype, size)
+    return _Subscription(name, multi_id, dtype, size)
 
 
 def _value(body: bytes) -> tuple[str, Any]:
@@ -139,18 +142,17 @@ def _value(body: bytes) -> tuple[str, Any]:
 class _Walk:
     """One pass over the messages; data messages of wanted topics are only located here."""
 
-    def __init__(self, buf: mmap.mmap, wanted: Collection[str], log: ULogFile) -> None:
-        self.buf, self.wanted, self.log = buf, wanted, log
+    def __init__(self, mapped: MappedFile, buf: mmap.mmap, wanted: Collection[str], log: ULogFile) -> None:
+        self.mapped, self.buf, self.wanted, self.log = mapped, buf, wanted, log
         self.formats: Formats = {}
         self.subs: dict[int, _Subscription] = {}
+        self.positions: dict[int, array[int]] = {}  # msg_id -> its subscription's ``at``
         self.known_ids: set[int] = set()
-        self.data_at = array("q")  # 8 bytes a message, where a list would take 36
         self.in_data = False  # past the definitions section: parameters from here on are changes
 
     def run(self, start: int, end: int) -> None:
-        buf, header, data_at = self.buf, _HEADER.unpack_from, self.data_at
-        subs, known = self.subs, self.known_ids
-        pos = start
+        buf, header, positions, known = self.buf, _HEADER.unpack_from, self.positions, self.known_ids
+        pos, released = start, start
         while pos + 5 <= end:
             size, kind, msg_id = header(buf, pos)
             nxt = pos + 3 + size
@@ -158,8 +160,9 @@ class _Walk:
                 break  # cut off: the log ends inside this message
             if kind == _DATA and size >= 2:
                 self.in_data = True
-                if msg_id in subs:
-                    data_at.append(pos)
+                at = positions.get(msg_id)
+                if at is not None:
+                    at.append(pos)
                 elif msg_id not in known:
                     self.log.corrupt = True
             elif kind in _KNOWN and kind != _DATA:
@@ -175,6 +178,10 @@ class _Walk:
                     break
                 nxt = found + len(SYNC)
             pos = nxt
+            if pos - released > BLOCK_BYTES:  # pages read are given back: the footprint is the output
+                self.mapped.release(released, pos)
+                released = pos
+        self.mapped.release(released, end)
 
     def _padding_from(self, pos: int, end: int) -> bool:
         """Whether only fill bytes (0x00 or 0xff, as left by pre-allocation) remain."""
@@ -197,8 +204,10 @@ class _Walk:
                 msg_id, name = int.from_bytes(body[1:3], "little"), _text(body[3:])
                 self.known_ids.add(msg_id)
                 self.subs.pop(msg_id, None)
+                self.positions.pop(msg_id, None)
                 if name in self.wanted:  # the others' formats are never looked at
-                    self.subs[msg_id] = _subscription(name, body[0], pos, self.formats)
+                    sub = self.subs[msg_id] = _subscription(name, body[0], self.formats)
+                    self.positions[msg_id] = sub.at
             elif kind == _FORMAT:
                 name, fields = _format(_text(body))
                 self.formats[name] = fields
@@ -219,24 +228,19 @@ class _Walk:
             log.corrupt = True  # a damaged definition: its topic is left out
 
     def topics(self) -> list[Topic]:
-        at = np.frombuffer(self.data_at, dtype=np.int64) if self.data_at else np.zeros(0, np.int64)
-        u8 = np.frombuffer(self.buf, dtype=np.uint8)
-        ids = u8[at + 3].astype(np.int64) | u8[at + 4].astype(np.int64) << 8
-        sizes = (u8[at].astype(np.int64) | u8[at + 1].astype(np.int64) << 8) - 2
         out = []
-        for msg_id, sub in self.subs.items():
-            mine = (ids == msg_id) & (at > sub.added_at)
+        for sub in self.subs.values():
+            at = np.frombuffer(sub.at, dtype=np.int64) if sub.at else np.zeros(0, np.int64)
+            sizes = self.mapped.gather(at, _SIZE)["size"].astype(np.int64) - 2
             itemsize = sub.dtype.itemsize
-            fits = mine & (sizes >= itemsize) & (sizes <= sub.max_size)
-            if (fits != mine).any():
+            fits = (sizes >= itemsize) & (sizes <= sub.max_size)
+            if not fits.all():
                 self.log.corrupt = True  # pyulog's check: a payload of another size is not this topic's
             starts = at[fits] + 5
             if not starts.size or not itemsize:
                 continue
-            rows = np.lib.stride_tricks.sliding_window_view(u8, itemsize)[starts]
-            table = rows.view(sub.dtype).reshape(-1)
+            table = self.mapped.gather(starts, sub.dtype)
             out.append(Topic(sub.name, sub.multi_id, {n: table[n] for n in sub.dtype.names or ()}))
-        del u8
         return out
 
 
@@ -256,23 +260,18 @@ def _appended(buf: mmap.mmap) -> list[int]:
 
 def read_ulog_file(path: str, wanted: Collection[str]) -> ULogFile:
     """The wanted topics and the rest of what the file says. LogFormatError when it is not ULog."""
-    with open(path, "rb") as fh:
-        size = fh.seek(0, 2)
-        if size < 16:
-            raise LogFormatError("not a readable ULog file: shorter than its 16-byte header")
-        buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
-        try:
-            if buf[:7] != MAGIC:
-                raise LogFormatError("not a readable ULog file: no ULog header")
-            log = ULogFile(start_us=int.from_bytes(buf[8:16], "little"))
-            walk = _Walk(buf, frozenset(wanted), log)
-            # data appended after a crash starts at offsets the first message (flag bits) gives: the
-            # part before each may end inside a message, so each part is walked from its own start
-            bounds = [16, *sorted(o for o in _appended(buf) if 16 < o < size), size]
-            for start, end in itertools.pairwise(bounds):
-                walk.run(start, end)
-            log.topics = walk.topics()
-            return log
-        finally:
-            with contextlib.suppress(BufferError):  # a view still held by an error's traceback: the map
-                buf.close()  # closes when that is collected, and the error itself is what is raised
+    mapped = MappedFile.open(path)
+    buf = mapped.mapping
+    if buf is None or mapped.size < 16:
+        raise LogFormatError("not a readable ULog file: shorter than its 16-byte header")
+    if buf[:7] != MAGIC:
+        raise LogFormatError("not a readable ULog file: no ULog header")
+    log = ULogFile(start_us=int.from_bytes(buf[8:16], "little"))
+    walk = _Walk(mapped, buf, frozenset(wanted), log)
+    # data appended after a crash starts at offsets the first message (flag bits) gives: the part
+    # before each may end inside a message, so each part is walked from its own start
+    bounds = [16, *sorted(o for o in _appended(buf) if 16 < o < mapped.size), mapped.size]
+    for start, end in itertools.pairwise(bounds):
+        walk.run(start, end)
+    log.topics = walk.topics()
+    return log
