@@ -125,14 +125,8 @@ def _both(tmp_path: Path, raw: bytes, wanted: Collection[str] = ("simple",),
 
 def _assert_topics_same(log: ULogFile, ref: pyulog.ULog) -> None:
     """Same topics and instances, same field names in the same order, same dtypes and values (NaN = NaN)."""
-    ours = {(t.name, t.multi_id): t.data for t in log.topics}
-    assert len(ours) == len(log.topics), "a topic instance given twice"
-    theirs = {(d.name, d.multi_id): d.data for d in ref.data_list}
-    assert sorted(ours) == sorted(theirs)
-    for key, data in theirs.items():
-        assert list(ours[key]) == list(data), key
-        for field, column in data.items():
-            np.testing.assert_array_equal(ours[key][field], column, strict=True, err_msg=f"{key} {field}")
+    assert len({(t.name, t.multi_id) for t in log.topics}) == len(log.topics), "a topic instance given twice"
+    _assert_columns(log, {(d.name, d.multi_id): d.data for d in ref.data_list})
 
 
 def _assert_rest_same(log: ULogFile, ref: pyulog.ULog, corrupt: bool = True) -> None:
