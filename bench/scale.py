@@ -2,13 +2,14 @@
 readers, against `propwatch serve --workers 2` in a subprocess.
 
     python bench/scale.py [--flights 100000] [--airframes 200] [--seconds 120] [--database-url URL]
-                          [--web-processes 1]
+                          [--web-processes 1] [--route raw|form]
 
 The database (a new SQLite file, or the empty database at URL) is migrated and seeded through the
 models' tables: FLIGHTS logs over AIRFRAMES airframes, each with an analysis (three axes) and a done job;
 their files are not written (no page reads them). Then, one request at a time, each read endpoint is
 timed; then UPLOADERS threads upload a log every UPLOAD_EVERY s each (simulated 50 s flights at
-400 Hz, 3.5 MB, made distinct by a few trailing bytes the reader skips) to an airframe with a baseline,
+400 Hz, 3.5 MB, made distinct by a few trailing bytes the reader skips; as the file body, as `propwatch
+upload` sends it, or with --route form as a browser's form) to an airframe with a baseline,
 while READERS threads each read a random endpoint every THINK s, for SECONDS; with the CPU the web
 server, the workers and the clients used meanwhile. Prints Markdown.
 """
@@ -125,6 +126,9 @@ def main() -> None:
     parser.add_argument("--database-url", help="an empty database (default: a new SQLite file)")
     parser.add_argument("--port", type=int, default=8767)
     parser.add_argument("--web-processes", type=int, default=1, help="serve --web-processes (1)")
+    parser.add_argument("--route", choices=("raw", "form"), default="raw",
+                        help="uploads as the file body (POST /api/v1/logs/raw, as `propwatch upload`) or "
+                        "as a form (POST /api/v1/logs, as the browser)")
     args = parser.parse_args()
     print("```sh\n" + " ".join([os.path.relpath(sys.executable), *sys.argv]) + "\n```\n")
     with tempfile.TemporaryDirectory() as tmp:
@@ -183,7 +187,8 @@ def main() -> None:
     for name in endpoints.names:
         print(_row(name, [ms for ms, ok in load[name] if ok], sum(1 for _, ok in load[name] if not ok)))
     print(_row("every read", every, errors))
-    print(_row("POST /api/v1/logs", [ms for ms, ok in uploads if ok], sum(1 for _, ok in uploads if not ok)))
+    route = "POST /api/v1/logs/raw" if args.route == "raw" else "POST /api/v1/logs"
+    print(_row(route, [ms for ms, ok in uploads if ok], sum(1 for _, ok in uploads if not ok)))
     print("\nCPU used during the load phase, in cores (CPU seconds per second): " +
           ", ".join(f"{role} {cores:.2f}" for role, cores in cpu.items()))
 
@@ -262,8 +267,12 @@ def _load(url: str, viewer: str, maintainer: str, endpoints: Endpoints, pool: li
             k = 0
             while time.monotonic() < until:
                 body = blobs[n] + f"upload {n} {k}".encode()  # distinct bytes, skipped by the reader
-                ms, status = _timed(client, "POST", "/api/v1/logs", files={"file": (f"u{n}-{k}.bin", body)},
-                                    data={"airframe": "bench uploads"})
+                if args.route == "raw":  # as `propwatch upload` sends a log
+                    ms, status = _timed(client, "POST", "/api/v1/logs/raw", content=body,
+                                        params={"filename": f"u{n}-{k}.bin", "airframe": "bench uploads"})
+                else:
+                    ms, status = _timed(client, "POST", "/api/v1/logs", data={"airframe": "bench uploads"},
+                                        files={"file": (f"u{n}-{k}.bin", body)})
                 with lock:
                     uploads.append((ms, status == 202))
                 k += 1
