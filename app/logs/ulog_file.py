@@ -13,7 +13,7 @@ import itertools
 import mmap
 import struct
 from array import array
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -146,28 +146,35 @@ class _Walk:
         self.mapped, self.buf, self.wanted, self.log = mapped, buf, wanted, log
         self.formats: Formats = {}
         self.subs: dict[int, _Subscription] = {}
-        self.positions: dict[int, array[int]] = {}  # msg_id -> its subscription's ``at``
+        self.appenders: dict[int, Callable[[int], None]] = {}  # msg_id -> its subscription's ``at.append``
         self.known_ids: set[int] = set()
         self.in_data = False  # past the definitions section: parameters from here on are changes
 
     def run(self, start: int, end: int) -> None:
-        buf, header, positions, known = self.buf, _HEADER.unpack_from, self.positions, self.known_ids
-        pos, released = start, start
+        # the loop runs once per message (millions in a large log): its names are locals, a wanted
+        # topic's offsets are appended through the bound method, the flag below is set once
+        buf, header, appenders, known = self.buf, _HEADER.unpack_from, self.appenders, self.known_ids
+        data = _DATA
+        pos = released = start
+        release_at = start + BLOCK_BYTES
+        in_data = self.in_data
         while pos + 5 <= end:
             size, kind, msg_id = header(buf, pos)
             nxt = pos + 3 + size
             if nxt > end:
                 break  # cut off: the log ends inside this message
-            if kind == _DATA and size >= 2:
-                self.in_data = True
-                at = positions.get(msg_id)
-                if at is not None:
-                    at.append(pos)
+            if kind == data and size >= 2:
+                add = appenders.get(msg_id)
+                if add is not None:
+                    add(pos)
                 elif msg_id not in known:
                     self.log.corrupt = True
-            elif kind in _KNOWN and kind != _DATA:
+                if not in_data:
+                    self.in_data = in_data = True
+            elif kind in _KNOWN and kind != data:
                 self._other(kind, pos, buf[pos + 3:nxt])
-            elif kind and 0 < size <= _MAX_UNKNOWN and kind != _DATA:
+                in_data = self.in_data
+            elif kind and 0 < size <= _MAX_UNKNOWN and kind != data:
                 pass  # a message type newer than this reader: skipped, as the format asks
             elif self._padding_from(pos, end):
                 break
@@ -178,9 +185,9 @@ class _Walk:
                     break
                 nxt = found + len(SYNC)
             pos = nxt
-            if pos - released > BLOCK_BYTES:  # pages read are given back: the footprint is the output
+            if pos > release_at:  # pages read are given back: the footprint is the output
                 self.mapped.release(released, pos)
-                released = pos
+                released, release_at = pos, pos + BLOCK_BYTES
         self.mapped.release(released, end)
 
     def _padding_from(self, pos: int, end: int) -> bool:
@@ -204,10 +211,10 @@ class _Walk:
                 msg_id, name = int.from_bytes(body[1:3], "little"), _text(body[3:])
                 self.known_ids.add(msg_id)
                 self.subs.pop(msg_id, None)
-                self.positions.pop(msg_id, None)
+                self.appenders.pop(msg_id, None)
                 if name in self.wanted:  # the others' formats are never looked at
                     sub = self.subs[msg_id] = _subscription(name, body[0], self.formats)
-                    self.positions[msg_id] = sub.at
+                    self.appenders[msg_id] = sub.at.append
             elif kind == _FORMAT:
                 name, fields = _format(_text(body))
                 self.formats[name] = fields
