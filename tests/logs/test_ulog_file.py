@@ -306,13 +306,25 @@ def test_a_message_id_added_again_is_a_new_subscription(tmp_path: Path) -> None:
     b"\x00\x00\x00\x13\x37 damaged block \x01\x02",  # a message of type 0 and size 0
     b"\x20\x4e\xee" + bytes(range(40)),  # type 0xee of 20000 bytes: over pyulog's 10000 for a new type
 ], ids=["zero", "oversized"])
-def test_garbage_is_skipped_up_to_the_next_sync(tmp_path: Path, garbage: bytes) -> None:
+def test_garbage_is_skipped_up_to_the_next_data_message(tmp_path: Path, garbage: bytes) -> None:
     after = [_simple(i) for i in range(3, 2000)]  # more than the oversized message claims
     raw = _simple_log(_simple(0), _simple(1), garbage, _simple(2), _sync(), *after)
     log, ref = _both(tmp_path, raw)
-    _assert_same(log, ref)
-    # what follows the garbage before the sync marker cannot be told from garbage: lost
-    _assert_columns(log, {("simple", 0): _simple_columns([0, 1, *range(3, 2000)])})
+    # pyulog 1.3 loses the message between the garbage and the sync marker; this reader resumes at the
+    # first data message of a known topic that starts a run of plausible messages, which is that one
+    _assert_columns(log, {("simple", 0): _simple_columns(range(2000))})
+    assert log.corrupt and ref.file_corruption
+
+
+def test_garbage_in_a_log_without_sync_markers_costs_one_message(tmp_path: Path) -> None:
+    """Old PX4 logs hold no sync markers: after a damaged header the reader finds the next data message
+    of a known topic (pyulog 1.3 keeps none of them here)."""
+    raw = _simple_log(*[_simple(i) for i in range(500)])
+    at = raw.index(_simple(250))
+    damaged = tmp_path / "x.ulg"
+    damaged.write_bytes(raw[:at + 2] + b"\x00" + raw[at + 3:])  # that message's type byte
+    log = read_ulog_file(str(damaged), ("simple",))
+    _assert_columns(log, {("simple", 0): _simple_columns([*range(250), *range(251, 500)])})
     assert log.corrupt
 
 
@@ -438,7 +450,12 @@ def test_unknown_incompatible_flags_are_a_format_error(tmp_path: Path, incompat:
 @pytest.mark.parametrize("formats", [
     ["big:uint64_t timestamp;float[100000000] x;"],
     ["big:uint64_t timestamp;inner[5000] a;", "inner:float[5000] b;"],
-], ids=["array", "nested"])
+    # an empty type never adds to the size: nested 65535 x 65535 times it once hung the reader
+    ["E:", "Y:E[65535] e;", "big:uint64_t timestamp;Y[65535] y;"],
+    ["E:", "Y:" + ";".join(f"E e{i}" for i in range(5000)),
+     "big:uint64_t timestamp;" + ";".join(f"Y y{i}" for i in range(5000))],
+    ["big:uint64_t timestamp;uint8_t[8000] x;"],  # fits a message, but more fields than any topic
+], ids=["array", "nested", "empty-nested", "empty-fields", "wide"])
 def test_formats_of_impossible_size_are_rejected_quickly(tmp_path: Path, formats: list[str]) -> None:
     """A topic larger than a message can hold (65535 bytes) can have no data: such a format, a few bytes in a
     crafted file, must not make the reader build millions of field names. Read in a child process limited to
@@ -459,6 +476,60 @@ def test_formats_of_impossible_size_are_rejected_quickly(tmp_path: Path, formats
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split("\n")[0] == "True [('simple', 1)]"
     assert time.monotonic() - started < 10
+
+
+def _read_bounded(path: Path, seconds: float) -> str:
+    """read_ulog_file in a child limited to 1 GiB and ``seconds``; its line of output."""
+    code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30)); "
+            "from app.logs.ulog_file import read_ulog_file; "
+            "log = read_ulog_file(sys.argv[1], {'big', 'simple'}); "
+            "print(log.corrupt, [(t.name, len(t.data['timestamp'])) for t in log.topics])")
+    try:
+        done = subprocess.run([sys.executable, "-c", code, str(path)], cwd=REPO, capture_output=True,
+                              text=True, timeout=seconds, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"still reading after {seconds} s")
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout.split("\n")[0]
+
+
+@pytest.mark.parametrize("adds", [
+    [_add(0, 1, "big")] * 50_000,  # one wide topic added again and again: its layout is built once
+    [_add(i % 256, i, "big") for i in range(1, 2000)],  # under many ids
+], ids=["repeated", "many-ids"])
+def test_many_subscriptions_of_a_wide_topic_cost_little(tmp_path: Path, adds: list[bytes]) -> None:
+    path = tmp_path / "wide.ulg"
+    path.write_bytes(_header() + _flag_bits() + _format("big:uint64_t timestamp;uint8_t[4000] x;")
+                     + b"".join(adds) + SIMPLE_FORMAT + _add(0, 9000, "simple") + _simple(0, msg_id=9000))
+    started = time.monotonic()
+    assert _read_bounded(path, 20).endswith("[('simple', 1)]")
+    assert time.monotonic() - started < 10
+
+
+def test_messages_too_short_for_their_type_are_corruption(tmp_path: Path) -> None:
+    """A 'L' is level, timestamp and text; a 'O' its duration: shorter ones are damaged headers, and a file
+    of millions of them must not become millions of kept messages."""
+    raw = _simple_log(_simple(0), _message("L", b""), _message("O", b""), _message("S", b""), _simple(1))
+    log, _ = _both(tmp_path, raw)
+    assert log.messages == [] and log.dropouts_ms == [] and log.corrupt
+    _assert_columns(log, {("simple", 0): _simple_columns([0, 1])})
+    flood = tmp_path / "flood.ulg"
+    flood.write_bytes(_simple_log(_simple(0)) + _message("L", b"") * 2_000_000 + _simple(1))
+    started = time.monotonic()
+    assert _read_bounded(flood, 20) == "True [('simple', 2)]"
+    assert time.monotonic() - started < 10
+
+
+def test_topics_come_in_pyulogs_order(tmp_path: Path) -> None:
+    """By name, then instance: the analysis' choice between equally good accelerometer streams follows
+    the order, and was pyulog's before this reader."""
+    raw = (_header() + _flag_bits() + SIMPLE_FORMAT + _format("other:uint64_t timestamp;float x;")
+           + _add(1, 1, "simple") + _add(0, 2, "simple") + _add(0, 3, "other")
+           + _simple(0, 1) + _simple(0, 2) + _data(3, struct.pack("<Qf", 5, 1.0)))
+    log, ref = _both(tmp_path, raw, wanted=("simple", "other"))
+    order = [(t.name, t.multi_id) for t in log.topics]
+    assert order == [("other", 0), ("simple", 0), ("simple", 1)]
+    assert order == [(d.name, d.multi_id) for d in ref.data_list]
 
 
 @pytest.mark.parametrize("content", [
