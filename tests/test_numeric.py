@@ -7,6 +7,7 @@ import sys
 import warnings
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -47,3 +48,10 @@ def test_neither_imports_numpy_ma() -> None:
             "print('numpy.ma' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_an_empty_axis_is_refused() -> None:
+    with pytest.raises(ValueError, match="empty"):
+        median(np.zeros((3, 0)), axis=1)
+    with pytest.raises(ValueError, match="empty"):
+        nanmedian_rows(np.zeros((3, 0)))
