@@ -463,18 +463,8 @@ def test_formats_of_impossible_size_are_rejected_quickly(tmp_path: Path, formats
     path = tmp_path / "big.ulg"
     path.write_bytes(_header() + _flag_bits() + b"".join(_format(f) for f in formats) + _add(0, 1, "big")
                      + _data(1, bytes(8)) + SIMPLE_FORMAT + _add(0, 2, "simple") + _simple(0, msg_id=2))
-    code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30)); "
-            "from app.logs.ulog_file import read_ulog_file; "
-            "log = read_ulog_file(sys.argv[1], {'big', 'simple'}); "
-            "print(log.corrupt, [(t.name, len(t.data['timestamp'])) for t in log.topics])")
     started = time.monotonic()
-    try:
-        done = subprocess.run([sys.executable, "-c", code, str(path)], cwd=REPO, capture_output=True,
-                              text=True, timeout=20, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
-    except subprocess.TimeoutExpired:
-        pytest.fail("still reading after 20 s")
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.split("\n")[0] == "True [('simple', 1)]"
+    assert _read_bounded(path, 20) == "True [('simple', 1)]"
     assert time.monotonic() - started < 10
 
 
