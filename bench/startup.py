@@ -68,6 +68,10 @@ def main() -> None:
         ours, theirs = _seconds([[sys.executable, "-m", "app.cli", "inspect", str(log)], other], args.runs)
         print(f"| {log.name} | {log.stat().st_size / 1e6:.1f} | {ours:.3f} | {name} | {theirs:.3f} | "
               f"{theirs / ours:.2f}× |")
+    # the floor under every row: the interpreter alone, and with numpy imported
+    floor = [[sys.executable, "-c", "pass"], [sys.executable, "-c", "import numpy"]]
+    bare, numpy = _seconds(floor, args.runs)
+    print(f"\nA process that does nothing: {bare:.3f} s; one that imports numpy: {numpy:.3f} s.")
 
 
 if __name__ == "__main__":
